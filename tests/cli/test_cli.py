@@ -46,7 +46,7 @@ def test_artifacts_subcommands_exist() -> None:
         assert sub in res.stdout
 
 
-@pytest.mark.parametrize("command", ["fit-command", "train"])
+@pytest.mark.parametrize("command", ["train"])
 def test_unbuilt_stages_say_so_and_fail(command: str, tmp_path: Path) -> None:
     res = gmpctl(command, "--json", store=tmp_path)
     assert res.returncode == 1

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -12,7 +12,9 @@ from gmpctl.cli.output import Output
 from gmpctl.core.device import check_device_spec
 from gmpctl.core.errors import InputError, NotImplementedYet
 
-_GENERATIVE = ("prior", "command", "policy")
+if TYPE_CHECKING:
+    from gmpctl.core.motion import Motion
+    from gmpctl.core.store import Artifact, ArtifactStore
 
 
 def play(
@@ -32,6 +34,20 @@ def play(
     frames: Annotated[
         int, typer.Option("--frames", min=2, help="Frames to generate from a prior.")
     ] = 1000,
+    command: Annotated[
+        str | None,
+        typer.Option(
+            "--command", help="Velocity command vx,vy,yaw (m/s, rad/s) for a command encoder."
+        ),
+    ] = None,
+    schedule: Annotated[
+        str | None,
+        typer.Option(
+            "--schedule",
+            help="Commands over time for a command encoder: 'TIME:vx,vy,yaw; ...' (s), "
+            "e.g. '0:0,0,0; 2:1,0,0; 6:1,0,0.3; 10:0,0,0'.",
+        ),
+    ] = None,
     width: Annotated[int, typer.Option("--width", min=16, help="Video width in pixels.")] = 640,
     height: Annotated[int, typer.Option("--height", min=16, help="Video height in pixels.")] = 480,
     store: StoreOpt = DEFAULT_STORE_PATH,
@@ -43,8 +59,9 @@ def play(
 
     Writes an mp4 with --video (offscreen rendering; MUJOCO_GL=egl by default) and/or the
     clip's MCAP motion log with --mcap (for Foxglove). A prior artifact generates --frames
-    frames (seeded) from a random training frame and replays them; a command encoder or
-    policy is not implemented yet.
+    frames (seeded) from a random training frame and replays them. A command encoder
+    generates the reference motion for --command (held for --seconds, default 12) or
+    --schedule, with the command logged in the MCAP. A policy is not implemented yet.
     """
     from gmpctl.core.motion_artifact import load_motions
     from gmpctl.core.motionlog import write_motion
@@ -54,13 +71,28 @@ def play(
     out = Output(as_json)
     check_device_spec(device)
     art = ArtifactStore(store).resolve(ref)
-    if art.manifest.kind in _GENERATIVE and art.manifest.kind != "prior":
+    if art.manifest.kind == "policy":
         raise NotImplementedYet(f"gmpctl play {art.manifest.kind}: not implemented yet")
+    if (command or schedule) and art.manifest.kind != "command":
+        raise InputError(
+            f"{art.ref}: --command/--schedule need a command artifact; this is a "
+            f"{art.manifest.kind} artifact"
+        )
+    if command and schedule:
+        raise InputError("gmpctl play: give --command or --schedule, not both")
     if video is None and mcap is None:
         raise InputError("gmpctl play: nothing to write; give --video FILE.mp4 and/or --mcap FILE")
     from gmpctl.core.motion_artifact import clip_files
 
-    if art.manifest.kind == "prior":
+    if art.manifest.kind == "command":
+        from gmpctl.core.device import resolve_device
+
+        name = "commanded"
+        motion = _commanded(
+            ArtifactStore(store), art, command, schedule, seconds, seed, resolve_device(device)
+        )
+        seconds = None
+    elif art.manifest.kind == "prior":
         from gmpctl.core.device import resolve_device
         from gmpctl.prior.evaluable import generate_motions
 
@@ -81,6 +113,8 @@ def play(
         "clip": name,
         "frames": motion.n_frames,
     }
+    if motion.command is not None and art.manifest.kind == "command":
+        result["achieved_velocity"] = _achieved(motion)
     if mcap is not None:
         write_motion(mcap, motion)
         result["mcap"] = str(mcap)
@@ -98,3 +132,49 @@ def play(
             f"{', '.join(str(p) for p in (mcap, video) if p)}"
         ),
     )
+
+
+def _commanded(
+    store: ArtifactStore,
+    art: Artifact,
+    command: str | None,
+    schedule: str | None,
+    seconds: float | None,
+    seed: int,
+    device: str,
+) -> Motion:
+    """The reference motion a command artifact generates for --command or --schedule."""
+    from gmpctl.command.commands import parse_command, parse_schedule, schedule_frames
+    from gmpctl.command.evaluable import commanded_motions
+
+    items = parse_schedule(schedule) if schedule else [(0.0, parse_command(command or "1.0"))]
+    total = seconds if seconds is not None else max(12.0, items[-1][0] + 4.0)
+    if total <= items[-1][0]:
+        raise InputError(
+            f"--seconds {total:g}: the schedule's last command starts at {items[-1][0]:g} s; "
+            "expected a longer duration"
+        )
+    from gmpctl.core.conventions import DEFAULT_FPS as fps
+
+    cmd = schedule_frames(items, max(2, round(total * fps)), fps).double().numpy()
+    motions = commanded_motions(store, art, cmd, n=1, seed=seed, device=device)
+    if not motions:
+        raise InputError(f"the generated motion is not finite (seed {seed})")
+    return motions[0]
+
+
+def _achieved(motion: Motion) -> dict[str, float]:
+    """Mean commanded and generated forward speed and yaw rate over the motion."""
+    from gmpctl.core.features import FeatureLayout, motion_to_features
+
+    layout = FeatureLayout.of(motion)
+    feats = motion_to_features(motion)
+    s = layout.slices
+    cmd = motion.command
+    assert cmd is not None
+    return {
+        "command_vx_mean": float(cmd[:, 0].mean()),
+        "vx_mean": float(feats[:, s["v_base"].start].mean()),
+        "command_yaw_mean": float(cmd[:, 2].mean()),
+        "yaw_rate_mean": float(feats[:, s["w_base"].start + 2].mean()),
+    }

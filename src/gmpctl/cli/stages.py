@@ -25,7 +25,6 @@ Inputs = Annotated[
 ]
 
 _PENDING = {
-    "fit-command": "Fit the command encoder that steers the frozen prior",
     "train": "Train the PPO locomotion policy guided by the frozen prior",
 }
 
@@ -54,6 +53,7 @@ _ORDER = ("retarget", "fit-prior", "fit-command", "train", "eval", "play")
 
 def register(app: typer.Typer) -> None:
     """Add every stage command to ``app``, built or not, in pipeline order."""
+    from gmpctl.cli.command_cmd import fit_command
     from gmpctl.cli.eval_cmd import eval_
     from gmpctl.cli.play_cmd import play
     from gmpctl.cli.prior_cmd import fit_prior
@@ -62,6 +62,7 @@ def register(app: typer.Typer) -> None:
     built: dict[str, Callable[..., None]] = {
         "retarget": retarget,
         "fit-prior": fit_prior,
+        "fit-command": fit_command,
         "eval": eval_,
         "play": play,
     }

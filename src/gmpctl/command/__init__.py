@@ -1,1 +1,1 @@
-"""Stage 3: the command encoder that steers the frozen prior."""
+"""The command encoder: steers the frozen motion prior with velocity commands."""

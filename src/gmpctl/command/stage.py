@@ -1,0 +1,285 @@
+"""The fit-command stage: a ``prior`` artifact -> a ``command`` artifact.
+
+The artifact holds ``encoder.pt`` (the :class:`~gmpctl.command.encoder.CommandEncoder`
+state dict), ``encoder.json`` (its sizes), ``tracking.png`` (commanded against generated
+base velocity over :data:`~gmpctl.command.commands.DEMO_SCHEDULE`), the TensorBoard logs,
+and in its manifest the config, the training history and the tracking and naturalness
+figures (:mod:`gmpctl.command.figures`). Its input is the prior; the decoder, the
+normalisation and the start frames are read from there. Checkpoints go to
+``<store>/runs/fit-command/<artifact folder>/`` so that ``--resume`` can continue.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import torch
+from pydantic import BaseModel, ConfigDict, Field
+
+from gmpctl.command.backprop import BackpropConfig, train_backprop
+from gmpctl.command.commands import CommandConfig
+from gmpctl.command.encoder import CommandEncoder
+from gmpctl.command.env import LatentEnv, RewardConfig
+from gmpctl.command.figures import TrackingConfig, naturalness, targets_met, tracking
+from gmpctl.command.ppo import TENSORBOARD_DIR, PPOConfig, train_ppo
+from gmpctl.core.errors import InputError
+from gmpctl.core.motion import Motion
+from gmpctl.core.store import Artifact, ArtifactStore
+from gmpctl.prior.figures import Prior
+
+STAGE = "fit-command"
+#: Bump when the algorithm changes what it outputs for the same config.
+STAGE_VERSION = 1
+RUNS_DIR = "runs"
+
+Method = Literal["ppo", "backprop"]
+IterationCallback = Callable[[int, dict[str, float]], None]
+
+
+class FitCommandConfig(BaseModel):
+    """Everything that decides the output of ``gmpctl fit-command`` (recorded)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    preset: str = Field(default="quick", description="Preset the settings start from.")
+    method: Method = Field(default="ppo", description="ppo (rsl-rl) or backprop.")
+    commands: CommandConfig = Field(default_factory=CommandConfig, description="Commands.")
+    reward: RewardConfig = Field(default_factory=RewardConfig, description="Reward terms.")
+    episode_s: float = Field(default=10.0, gt=0, description="Rollout length before a reset, s.")
+    ppo: PPOConfig = Field(default_factory=PPOConfig, description="PPO settings.")
+    backprop: BackpropConfig = Field(
+        default_factory=BackpropConfig, description="Back-propagation settings."
+    )
+    tracking: TrackingConfig = Field(
+        default_factory=TrackingConfig, description="How the figures are measured."
+    )
+
+
+#: Named settings. ``quick`` fits the 15-minute CPU budget; ``paper`` trains longer on
+#: more rollouts (hours on a CPU, minutes on a GPU).
+PRESETS: dict[str, dict[str, Any]] = {
+    "quick": {},
+    "paper": {
+        "ppo": {"num_envs": 4096, "iterations": 3000, "checkpoint_every": 100},
+        "backprop": {"num_envs": 2048, "iterations": 10000, "checkpoint_every": 500},
+    },
+}
+
+
+def preset_config(preset: str, method: Method, profile: str, **overrides: Any) -> FitCommandConfig:
+    """The preset's config for ``method`` with the profile's command ranges."""
+    if preset not in PRESETS:
+        raise InputError(f"--preset {preset!r}: expected one of {', '.join(PRESETS)}")
+    body: dict[str, Any] = {
+        **PRESETS[preset],
+        "preset": preset,
+        "method": method,
+        "commands": CommandConfig.from_profile(profile).model_dump(),
+    }
+    for key, value in overrides.items():
+        if isinstance(value, dict):
+            body[key] = {**body.get(key, {}), **value}
+        else:
+            body[key] = value
+    return FitCommandConfig.model_validate(body)
+
+
+def input_prior(store: ArtifactStore, ref: str | None) -> Artifact:
+    """The prior named, or the newest prior artifact."""
+    if ref:
+        return store.resolve(ref, "prior")
+    arts = store.artifacts("prior")
+    if not arts:
+        raise InputError(
+            f"store {store.root}: no prior artifact; run `gmpctl fit-prior` first or give a REF"
+        )
+    return max(arts, key=lambda a: a.manifest.created_at)
+
+
+def training_motions(store: ArtifactStore, prior_art: Artifact) -> list[Motion]:
+    """The clips the prior was trained on (its lineage's motion, held-aside clips out)."""
+    from gmpctl.core.motion_artifact import load_motions
+    from gmpctl.evaluate.evaluable import lineage_motion
+
+    motion_art = lineage_motion(store, prior_art)
+    if motion_art is None:
+        raise InputError(f"{prior_art.ref}: its motion artifact is not in store {store.root}")
+    names = list(prior_art.manifest.config.get("train_clips", []))
+    return list(load_motions(motion_art, names or None).values())
+
+
+def make_env(
+    prior: Prior, config: FitCommandConfig, num_envs: int, seed: int, device: str
+) -> LatentEnv:
+    """The kinematic environment of ``prior`` under ``config``."""
+    return LatentEnv(
+        prior.model,
+        prior.mean,
+        prior.std,
+        torch.from_numpy(prior.start_pool),
+        prior.layout,
+        num_envs=num_envs,
+        episode_frames=round(config.episode_s * prior.layout.fps),
+        commands=config.commands,
+        reward=config.reward,
+        seed=seed,
+        device=device,
+    )
+
+
+def _run_dir(store: ArtifactStore, folder: str, resume: bool) -> Path:
+    run_dir = store.root / RUNS_DIR / STAGE / folder
+    if not resume and run_dir.exists():
+        shutil.rmtree(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    return run_dir
+
+
+def run_fit_command(
+    ref: str | None,
+    config: FitCommandConfig,
+    store: ArtifactStore,
+    *,
+    seed: int = 0,
+    device: str = "cpu",
+    force: bool = False,
+    resume: bool = False,
+    name: str | None = None,
+    on_iteration: IterationCallback | None = None,
+) -> tuple[Artifact, bool]:
+    """Fit the encoder; returns the artifact and whether an identical one was reused."""
+    from gmpctl.prior.stage import load_prior
+
+    prior_art = input_prior(store, ref)
+    prior = load_prior(prior_art, device)
+    train_motions = training_motions(store, prior_art)
+    plan = store.plan(
+        kind="command",
+        name=name or prior_art.manifest.name,
+        stage=STAGE,
+        stage_version=STAGE_VERSION,
+        config={**config.model_dump(mode="json"), "seed": seed},
+        inputs=[prior_art],
+    )
+    found = store.existing(plan)
+    if found is not None and not force:
+        return found, True
+    began = time.perf_counter()
+    run_dir = _run_dir(store, plan.folder_name, resume)
+    if config.method == "ppo":
+        env = make_env(prior, config, config.ppo.num_envs, seed, device)
+        encoder, history, resumed = train_ppo(
+            env,
+            config.ppo,
+            seed=seed,
+            run_dir=run_dir,
+            resume=resume,
+            device=device,
+            on_iteration=on_iteration,
+        )
+    else:
+        env = make_env(prior, config, config.backprop.num_envs, seed, device)
+        encoder, history, resumed = train_backprop(
+            env,
+            config.backprop,
+            seed=seed,
+            run_dir=run_dir,
+            resume=resume,
+            on_iteration=on_iteration,
+        )
+    train_seconds = time.perf_counter() - began
+    encoder = encoder.to(device).eval()
+    track = tracking(prior, encoder, config.tracking, seed)
+    natural = naturalness(prior, encoder, train_motions, config.tracking, seed)
+    with store.draft(plan, seed=seed, device=device, force=force) as draft:
+        save_encoder(encoder, draft.file)
+        from gmpctl.command.plot import schedule_trace, tracking_plot
+
+        trace = schedule_trace(prior, encoder, seed)
+        tracking_plot(trace, draft.file("tracking.png"), title=f"{plan.name} ({config.method})")
+        _copy_tensorboard(run_dir, draft.file)
+        draft.metrics.update(
+            {
+                "preset": config.preset,
+                "method": config.method,
+                "iterations": int(history[-1]["iteration"]) if history else 0,
+                "resumed_from_iteration": resumed,
+                "history": history,
+                "tracking": track,
+                "tracking_targets_met": targets_met(track),
+                "naturalness": natural,
+                "schedule_trace": trace.summary(),
+                "train_seconds": round(train_seconds, 2),
+                "wall_seconds": round(time.perf_counter() - began, 2),
+            }
+        )
+    assert draft.artifact is not None
+    return draft.artifact, False
+
+
+def save_encoder(encoder: CommandEncoder, file: Callable[[str], Path]) -> None:
+    """``encoder.pt`` and ``encoder.json`` of a command artifact."""
+    torch.save({k: v.cpu() for k, v in encoder.state_dict().items()}, file("encoder.pt"))
+    sizes = {
+        "feature_dim": encoder.feature_dim,
+        "latent_dim": encoder.latent_dim,
+        "hidden": [m.out_features for m in encoder.net if isinstance(m, torch.nn.Linear)][:-1],
+        "action_clip": encoder.action_clip,
+    }
+    file("encoder.json").write_text(json.dumps(sizes, indent=2) + "\n", encoding="utf-8")
+
+
+def _copy_tensorboard(run_dir: Path, file: Callable[[str], Path]) -> None:
+    board = run_dir / TENSORBOARD_DIR
+    for path in sorted(board.rglob("*tfevents*")) if board.is_dir() else []:
+        shutil.copyfile(path, file(f"{TENSORBOARD_DIR}/{path.relative_to(board).as_posix()}"))
+
+
+@dataclass(frozen=True)
+class CommandModel:
+    """A command artifact ready to generate: its prior and its encoder."""
+
+    prior: Prior
+    encoder: CommandEncoder
+    prior_artifact: Artifact
+
+
+def load_command(store: ArtifactStore, art: Artifact, device: str = "cpu") -> CommandModel:
+    """The prior (from the artifact's input) and the encoder of a command artifact."""
+    from gmpctl.prior.stage import load_prior
+
+    if art.manifest.kind != "command":
+        raise InputError(f"{art.ref}: a {art.manifest.kind} artifact; expected a command encoder")
+    parents = [i for i in art.manifest.inputs if i.kind == "prior"]
+    prior_art = store.by_id(parents[0].id) if parents else None
+    if prior_art is None:
+        raise InputError(f"{art.ref}: its prior artifact is not in store {store.root}")
+    prior = load_prior(prior_art, device)
+    sizes = json.loads(art.file("encoder.json").read_text(encoding="utf-8"))
+    state = torch.load(art.file("encoder.pt"), weights_only=True, map_location="cpu")
+    encoder = CommandEncoder(
+        int(sizes["feature_dim"]),
+        int(sizes["latent_dim"]),
+        tuple(int(h) for h in sizes["hidden"]),
+        state["command_scale"],
+        float(sizes["action_clip"]),
+    )
+    encoder.load_state_dict(state)
+    return CommandModel(prior, encoder.to(device).eval(), prior_art)
+
+
+def training_profile(store: ArtifactStore, ref: str | None) -> str:
+    """The robot profile of the prior ``ref`` names (for the command ranges)."""
+    from gmpctl.core.features import FeatureLayout
+
+    art = input_prior(store, ref)
+    layout = FeatureLayout.from_dict(
+        json.loads(art.file("layout.json").read_text(encoding="utf-8"))
+    )
+    return layout.profile or "unitree_g1"
