@@ -25,9 +25,17 @@ gmpctl fit-prior motion:unitree_g1 --preset quick --holdout '*FW*'
 echo "== naturalness of 20 s rollouts of the prior against its training clips"
 gmpctl eval prior:unitree_g1 --exclude-reference-clip '*FW*'
 
+echo "== fit the command encoder that steers the frozen prior (quick preset)"
+gmpctl fit-command prior:unitree_g1 --preset quick
+
+echo "== the paper's protocol on generated reference motion (12 s at 0.5, 1.0, 1.5 m/s)"
+gmpctl eval command:unitree_g1 --exclude-reference-clip '*FW*'
+
 echo "== replay a retarget as video and MCAP (out/)"
 mkdir -p out
 gmpctl play motion:unitree_g1 --clip cmu_daz_07_03 --video out/cmu_daz_07_03.mp4 \
   --mcap out/cmu_daz_07_03.mcap
 gmpctl play prior:unitree_g1 --frames 500 --video out/prior_rollout.mp4
+gmpctl play command:unitree_g1 --schedule '0:0,0,0; 2:1.0,0,0; 6:1.0,0,0.3; 9:0,0,0' \
+  --seconds 11 --video out/command_schedule.mp4 --mcap out/command_schedule.mcap
 echo "demo done: artifacts in $STORE, videos in out/"

@@ -5,7 +5,9 @@
 Writes docs/images/retarget_frames.png (robot frames of a retargeted CMU walk),
 docs/images/retarget_joints.png (its leg joint angles and foot contacts over time) and
 docs/images/eval_distributions.png (that clip's feature distributions against the other
-clips, from `gmpctl eval --holdout`).
+clips, from `gmpctl eval --holdout`) and, when the store holds a command encoder,
+docs/images/command_tracking.png (its commanded against generated base velocity over
+the stand / start / speed-up / turn / stop schedule, made by `gmpctl fit-command`).
 """
 
 from __future__ import annotations
@@ -62,6 +64,11 @@ def main() -> None:
     shutil.copyfile(ev.file("distributions.png"), OUT / "eval_distributions.png")
     print(f"wrote retarget_frames.png, retarget_joints.png, eval_distributions.png in {OUT}")
     print({k: ev.manifest.metrics[k] for k in ("JFID", "KFID", "JDTW", "KDTW")})
+    commands = ArtifactStore(args.store).artifacts("command")
+    if commands:
+        newest = max(commands, key=lambda a: a.manifest.created_at)
+        shutil.copyfile(newest.file("tracking.png"), OUT / "command_tracking.png")
+        print(f"wrote command_tracking.png from {newest.ref}")
 
 
 if __name__ == "__main__":

@@ -60,16 +60,16 @@ def test_ppo_encoder_is_the_actors_mean(prior: Prior, tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("method", ["ppo", "backprop"])
 def test_training_is_seeded_and_resume_is_exact(method: str, prior: Prior, tmp_path: Path) -> None:
-    def run(folder: str, seed: int, config: object, resume: bool = False) -> torch.Tensor:
+    def run(folder: str, seed: int, iterations: int, resume: bool = False) -> torch.Tensor:
         run_dir = tmp_path / folder
         run_dir.mkdir(exist_ok=True)
         if method == "ppo":
-            enc, hist, _ = train_ppo(env(prior), config, seed=seed, run_dir=run_dir, resume=resume)  # type: ignore[arg-type]
+            cfg = PPO.model_copy(update={"iterations": iterations})
+            enc, hist, _ = train_ppo(env(prior), cfg, seed=seed, run_dir=run_dir, resume=resume)
         else:
-            enc, hist, _ = train_backprop(
-                env(prior), config, seed=seed, run_dir=run_dir, resume=resume
-            )  # type: ignore[arg-type]
-        assert int(hist[-1]["iteration"]) == config.iterations  # type: ignore[attr-defined]
+            bp = BACKPROP.model_copy(update={"iterations": iterations})
+            enc, hist, _ = train_backprop(env(prior), bp, seed=seed, run_dir=run_dir, resume=resume)
+        assert int(hist[-1]["iteration"]) == iterations
         return weights(enc)
 
     a = run("a", 0, 4)

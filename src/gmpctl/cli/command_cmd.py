@@ -22,7 +22,7 @@ from gmpctl.core.device import check_device_spec
 from gmpctl.core.errors import InputError
 from gmpctl.core.refs import REF_HELP
 
-_METHODS = ("ppo", "backprop")
+_METHODS = ("backprop", "ppo")
 
 
 def _num(value: Any, fmt: str = ".3f") -> str:
@@ -58,8 +58,13 @@ def fit_command(
         str, typer.Option("--preset", help="Training preset: quick (CPU minutes) or paper.")
     ] = "quick",
     method: Annotated[
-        str, typer.Option("--method", help="ppo (rsl-rl PPO, the paper's) or backprop.")
-    ] = "ppo",
+        str,
+        typer.Option(
+            "--method",
+            help="backprop (through decoder rollouts; the default, better measured) or ppo "
+            "(rsl-rl PPO, the paper's).",
+        ),
+    ] = "backprop",
     iterations: Annotated[
         int | None, typer.Option("--iterations", min=1, help="Override the preset's iterations.")
     ] = None,

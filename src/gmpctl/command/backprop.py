@@ -35,7 +35,7 @@ class BackpropConfig(BaseModel):
 
     num_envs: int = Field(default=256, ge=1, description="Parallel decoder rollouts.")
     horizon: int = Field(default=50, ge=1, description="Frames back-propagated per step.")
-    iterations: int = Field(default=1200, ge=1, description="Optimiser steps.")
+    iterations: int = Field(default=600, ge=1, description="Optimiser steps.")
     hidden: tuple[int, ...] = Field(
         default=(256, 256, 256), min_length=1, description="Encoder hidden sizes (ELU)."
     )

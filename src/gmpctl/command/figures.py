@@ -62,7 +62,7 @@ class TrackingConfig(BaseModel):
         default=1.0, gt=0, description="Window of the stride-level moving average, s."
     )
     noise: float = Field(
-        default=1.0, ge=0, description="Latent noise std of generation (the encoder's)."
+        default=0.0, ge=0, description="Latent noise std added at generation (0: deterministic)."
     )
 
 
@@ -86,20 +86,28 @@ def _starts(prior: Prior, n: int, seed: int) -> torch.Tensor:
 def commanded_rollouts(
     prior: Prior,
     encoder: CommandEncoder,
-    command: Command,
+    commands: Sequence[Command],
     n: int,
     frames: int,
     seed: int,
     noise: float,
 ) -> np.ndarray:
-    """``(n, frames, D)`` raw features following a constant command."""
-    start = _starts(prior, n, seed)
-    cmd = torch.tensor(command).expand(frames, 3)
+    """``(len(commands), n, frames, D)`` raw features, each group following one constant
+    command from the same ``n`` start frames; all groups run as one batch."""
+    start = _starts(prior, n, seed).repeat(len(commands), 1)
+    cmd = torch.tensor(commands, dtype=torch.float32).repeat_interleave(n, dim=0)
     gen = torch.Generator().manual_seed(seed + 5)
     out = follow(
-        prior.model, encoder, prior.mean, prior.std, start, cmd, noise=noise, generator=gen
+        prior.model,
+        encoder,
+        prior.mean,
+        prior.std,
+        start,
+        cmd[:, None].expand(-1, frames, -1),
+        noise=noise,
+        generator=gen,
     )
-    return out.double().cpu().numpy()
+    return out.double().cpu().numpy().reshape(len(commands), n, frames, -1)
 
 
 def tracking(
@@ -114,11 +122,11 @@ def tracking(
     settle, scored = round(config.settle_s * fps), round(config.seconds * fps)
     window = max(1, round(config.average_window_s * fps))
     index = VelocityIndex.of(prior.layout)
+    groups = commanded_rollouts(
+        prior, encoder, [c for _, c in tests], config.rollouts, settle + scored, seed, config.noise
+    )
     out: dict[str, Any] = {}
-    for component, command in tests:
-        feats = commanded_rollouts(
-            prior, encoder, command, config.rollouts, settle + scored, seed, config.noise
-        )
+    for (component, command), feats in zip(tests, groups, strict=True):
         c = COMPONENTS.index(component)
         v = feats[:, settle:, [index.vx, index.vy, index.yaw][c]]
         target = command[c]
@@ -161,10 +169,11 @@ def naturalness(
     frames = round((config.settle_s + config.seconds) * fps)
     per_speed: dict[str, float | None] = {}
     followed: list[Motion] = []
-    for speed in NATURALNESS_SPEEDS:
-        feats = commanded_rollouts(
-            prior, encoder, (speed, 0.0, 0.0), config.rollouts, frames, seed, config.noise
-        )
+    commands = [(speed, 0.0, 0.0) for speed in NATURALNESS_SPEEDS]
+    groups = commanded_rollouts(
+        prior, encoder, commands, config.rollouts, frames, seed, config.noise
+    )
+    for speed, feats in zip(NATURALNESS_SPEEDS, groups, strict=True):
         motions = to_motions(feats, prior.layout)
         followed += motions
         per_speed[f"{speed:g}"] = jfid(motions, train) if motions else None
@@ -180,6 +189,63 @@ def naturalness(
         "JFID_command_per_speed": per_speed,
         "JFID_prior": jfid_free,
         "ratio_command_to_prior": ratio,
+        "JFID_real_at_speed": real_at_speed(train, config.average_window_s),
         "seconds": config.settle_s + config.seconds,
         "reference": "training clips of the prior",
+        "note": "JFID_real_at_speed: the training frames whose stride-level forward speed is "
+        f"within {SPEED_BAND} m/s of each speed (and |yaw rate| < {YAW_BAND} rad/s), against "
+        "all training clips: the JFID real motion at one speed gets",
     }
+
+
+#: Half-width of the speed band (m/s) and the yaw-rate bound (rad/s) of real frames
+#: counted as walking at a speed.
+SPEED_BAND = 0.2
+YAW_BAND = 0.3
+
+
+def real_at_speed(train: Sequence[Motion], window_s: float) -> dict[str, float | None]:
+    """JFID of the training frames walking at each paper speed against all of them."""
+    from gmpctl.core.features import FeatureLayout, motion_to_features
+    from gmpctl.evaluate.features import joint_features
+    from gmpctl.evaluate.fid import MIN_FRAMES, frechet_distance
+
+    layout = FeatureLayout.of(train[0])
+    vx, yaw = VelocityIndex.of(layout).vx, VelocityIndex.of(layout).yaw
+    q, speed, turn = [], [], []
+    for motion in train:
+        f = motion_to_features(motion)
+        w = max(1, min(len(f), round(window_s * layout.fps)))
+        kernel = np.ones(w) / w
+        q.append(joint_features(motion))
+        speed.append(np.convolve(f[:, vx], kernel, mode="same"))
+        turn.append(np.convolve(f[:, yaw], kernel, mode="same"))
+    allq, v, r = np.concatenate(q), np.concatenate(speed), np.concatenate(turn)
+    out: dict[str, float | None] = {}
+    for target in NATURALNESS_SPEEDS:
+        pick = (np.abs(v - target) < SPEED_BAND) & (np.abs(r) < YAW_BAND)
+        enough = pick.sum() >= max(MIN_FRAMES, allq.shape[1] + 1)
+        out[f"{target:g}"] = frechet_distance(allq[pick], allq) if enough else None
+    return out
+
+
+def speed_response(
+    prior: Prior,
+    encoder: CommandEncoder,
+    speeds: Sequence[float],
+    *,
+    rollouts: int = 8,
+    seconds: float = 4.0,
+    settle_s: float = 1.0,
+    seed: int = 0,
+) -> list[float]:
+    """Mean achieved forward speed (after ``settle_s``) under each forward command, from
+    the same start frames: a command-following encoder gives clearly different speeds,
+    one that ignores the command gives the same speed for all."""
+    fps = prior.layout.fps
+    settle = round(settle_s * fps)
+    frames = settle + round(seconds * fps)
+    commands = [(float(v), 0.0, 0.0) for v in speeds]
+    groups = commanded_rollouts(prior, encoder, commands, rollouts, frames, seed, 0.0)
+    vx = VelocityIndex.of(prior.layout).vx
+    return [float(np.nanmean(g[:, settle:, vx])) for g in groups]

@@ -35,19 +35,19 @@ class PPOConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    num_envs: int = Field(default=512, ge=1, description="Parallel decoder rollouts.")
+    num_envs: int = Field(default=1024, ge=1, description="Parallel decoder rollouts.")
     steps_per_env: int = Field(default=24, ge=1, description="Steps per rollout per iteration.")
-    iterations: int = Field(default=300, ge=1, description="PPO iterations.")
+    iterations: int = Field(default=350, ge=1, description="PPO iterations.")
     hidden: tuple[int, ...] = Field(
         default=(256, 256, 256), min_length=1, description="Actor and critic hidden sizes (ELU)."
     )
-    init_std: float = Field(default=0.5, gt=0, description="Initial exploration std of z.")
+    init_std: float = Field(default=1.0, gt=0, description="Initial exploration std of z.")
     learning_rate: float = Field(default=1e-3, gt=0, description="Adam learning rate (adaptive).")
     desired_kl: float = Field(default=0.01, gt=0, description="Target KL of the adaptive LR.")
-    gamma: float = Field(default=0.98, gt=0, le=1, description="Discount.")
+    gamma: float = Field(default=0.99, gt=0, le=1, description="Discount.")
     lam: float = Field(default=0.95, gt=0, le=1, description="GAE lambda.")
-    epochs: int = Field(default=5, ge=1, description="Learning epochs per iteration.")
-    mini_batches: int = Field(default=4, ge=1, description="Mini-batches per epoch.")
+    epochs: int = Field(default=4, ge=1, description="Learning epochs per iteration.")
+    mini_batches: int = Field(default=2, ge=1, description="Mini-batches per epoch.")
     entropy_coef: float = Field(default=0.0, ge=0, description="Entropy bonus.")
     checkpoint_every: int = Field(default=50, ge=1, description="Checkpoint every N iterations.")
 

@@ -48,7 +48,7 @@ class FitCommandConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     preset: str = Field(default="quick", description="Preset the settings start from.")
-    method: Method = Field(default="ppo", description="ppo (rsl-rl) or backprop.")
+    method: Method = Field(default="backprop", description="backprop or ppo (rsl-rl).")
     commands: CommandConfig = Field(default_factory=CommandConfig, description="Commands.")
     reward: RewardConfig = Field(default_factory=RewardConfig, description="Reward terms.")
     episode_s: float = Field(default=10.0, gt=0, description="Rollout length before a reset, s.")
@@ -60,6 +60,14 @@ class FitCommandConfig(BaseModel):
         default_factory=TrackingConfig, description="How the figures are measured."
     )
 
+
+#: Reward settings that differ by method (measured in benchmarks/command_methods.py):
+#: back-propagation follows the gradient of mean(z^2) exactly, so it takes a larger
+#: latent weight before tracking suffers; PPO's exploration noise already pays the penalty.
+METHOD_REWARD: dict[str, dict[str, Any]] = {
+    "ppo": {"w_latent": 0.05},
+    "backprop": {"w_latent": 1.0},
+}
 
 #: Named settings. ``quick`` fits the 15-minute CPU budget; ``paper`` trains longer on
 #: more rollouts (hours on a CPU, minutes on a GPU).
@@ -81,6 +89,7 @@ def preset_config(preset: str, method: Method, profile: str, **overrides: Any) -
         "preset": preset,
         "method": method,
         "commands": CommandConfig.from_profile(profile).model_dump(),
+        "reward": dict(METHOD_REWARD[method]),
     }
     for key, value in overrides.items():
         if isinstance(value, dict):
