@@ -46,9 +46,9 @@ def test_artifacts_subcommands_exist() -> None:
         assert sub in res.stdout
 
 
-@pytest.mark.parametrize("command", ["train"])
-def test_unbuilt_stages_say_so_and_fail(command: str, tmp_path: Path) -> None:
-    res = gmpctl(command, "--json", store=tmp_path)
+@pytest.mark.parametrize("args", [("train", "--guidance", "amp")])
+def test_unbuilt_parts_say_so_and_fail(args: tuple[str, ...], tmp_path: Path) -> None:
+    res = gmpctl(*args, "--json", store=tmp_path)
     assert res.returncode == 1
     body = one_json(res.stdout)
     assert body["ok"] is False and "not implemented yet" in body["error"]

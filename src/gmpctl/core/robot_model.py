@@ -13,7 +13,7 @@ configuration vector (pinocchio stores the free-flyer quaternion as xyzw).
 from __future__ import annotations
 
 import importlib.resources
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -35,7 +35,7 @@ FLOOR_GEOM = "floor"
 #: Name of the keyframe holding the profile's default pose.
 DEFAULT_KEY = "default"
 
-ActuatorMode = Literal["torque", "model"]
+ActuatorMode = Literal["torque", "model", "pd"]
 
 
 # ------------------------------------------------------------------ model file
@@ -192,6 +192,7 @@ def load_mujoco_model(
     lock_joints: bool = True,
     actuators: ActuatorMode = "torque",
     meshes: bool = True,
+    customize: Callable[[mujoco.MjSpec], None] | None = None,
 ) -> mujoco.MjModel:
     """Compile the robot of ``profile`` into a MuJoCo model.
 
@@ -202,12 +203,18 @@ def load_mujoco_model(
     - ``actuators``: ``"torque"`` replaces the model's actuators by one motor per
       active joint, in the profile's joint order, with ctrlrange = +-torque limit
       (so ``data.ctrl[i]`` is the torque of active joint ``i``); ``"model"`` keeps
-      the MJCF's actuators (minus those of removed joints).
+      the MJCF's actuators (minus those of removed joints); ``"pd"`` adds one position
+      servo per active joint with the profile's gains, ``torque = kp (ctrl - q) - kd qdot``
+      clipped to +-torque limit, evaluated by MuJoCo at every physics step (so
+      ``data.ctrl[i]`` is the target angle of active joint ``i``, in rad).
 
     - ``meshes``: with False, every mesh geom and mesh is left out: kinematics and
       primitive collision geoms (the feet of the shipped robots) are unchanged, and the
       compile takes a few ms instead of ~0.5-0.7 s (reading and processing the mesh files
       dominates). For kinematic uses only: no rendering, no mesh collisions.
+
+    - ``customize``: called with the spec just before it is compiled (a task adds its
+      sensors, for example).
 
     The physics timestep comes from ``profile.physics.timestep``; the model has one
     keyframe, ``default``, holding the profile's default pose.
@@ -230,8 +237,27 @@ def load_mujoco_model(
             _weld_joint(spec, spec.joint(name), angle, profile)
             removed.add(name)
     for act in list(spec.actuators):
-        if actuators == "torque" or act.target in removed:
+        if actuators in ("torque", "pd") or act.target in removed:
             spec.delete(act)
+    if actuators == "pd":
+        for name in profile.joints.active:
+            gains = profile.gains(name)
+            gainprm = np.zeros(10)
+            gainprm[0] = gains.kp
+            biasprm = np.zeros(10)
+            biasprm[1], biasprm[2] = -gains.kp, -gains.kd
+            spec.add_actuator(
+                name=f"gmpctl_{name}",
+                target=name,
+                trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+                gainprm=gainprm,
+                biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+                biasprm=biasprm,
+                ctrllimited=False,
+                forcelimited=True,
+                forcerange=[-gains.torque_limit, gains.torque_limit],
+            )
     if actuators == "torque":
         for name in profile.joints.active:
             limit = profile.gains(name).torque_limit
@@ -246,6 +272,8 @@ def load_mujoco_model(
         _drop_meshes(spec)
     if scene:
         _add_scene(spec)
+    if customize is not None:
+        customize(spec)
     spec.add_key(name=DEFAULT_KEY)
     try:
         model = spec.compile()

@@ -260,7 +260,7 @@ TrackingTerm = Annotated[RewardTerm, AfterValidator(_tracking)]
 
 
 class TaskRewards(_Strict):
-    """Command-following rewards."""
+    """Command-following rewards (err: squared velocity error)."""
 
     lin_vel_tracking: TrackingTerm = Field(
         description="Base xy linear velocity vs command (its weight is used by the MELV metric)."
@@ -269,7 +269,7 @@ class TaskRewards(_Strict):
 
 
 class RegularizationRewards(_Strict):
-    """Stability and smoothness terms (legged_gym style)."""
+    """Stability and smoothness terms (the paper's list)."""
 
     lin_vel_z: RewardTerm = Field(description="Penalty on base vertical velocity squared.")
     ang_vel_xy: RewardTerm = Field(description="Penalty on base roll/pitch rate squared.")
@@ -278,36 +278,34 @@ class RegularizationRewards(_Strict):
     dof_vel: RewardTerm = Field(description="Penalty on joint velocities squared.")
     dof_acc: RewardTerm = Field(description="Penalty on joint accelerations squared.")
     action_rate: RewardTerm = Field(description="Penalty on action change squared.")
-    collision: RewardTerm = Field(description="Penalty per contact on `contacts.penalize` bodies.")
+    action_smoothness: RewardTerm = Field(
+        description="Penalty on the second difference of the actions squared."
+    )
+    dof_deviation: RewardTerm = Field(
+        description="Penalty on the sum of |q - q_default| over the active joints."
+    )
     feet_air_time: RewardTerm = Field(
         description="Reward on feet air time minus `rewards.feet_air_time_target` at touchdown."
     )
-    feet_slip: RewardTerm = Field(description="Penalty on xy velocity of feet in contact.")
-    dof_pos_limits: RewardTerm = Field(
-        description="Penalty on joint positions beyond the soft limits."
+    no_fly: RewardTerm = Field(description="Reward while at least one foot touches the floor.")
+    self_collision: RewardTerm = Field(
+        description="Penalty per contact between two of the robot's own bodies."
     )
-    alive: RewardTerm = Field(description="Constant reward per step alive.")
     termination: RewardTerm = Field(description="Reward on early termination (not timeout).")
 
 
 class GuidanceRewards(_Strict):
-    """Rewards for following the motion prior's reference motion."""
+    """Rewards for following the motion prior's reference motion (err: plain norm)."""
 
     joint_pos: TrackingTerm = Field(description="Active joint angles vs reference.")
     keypoint_pos: TrackingTerm = Field(
         description="Keypoint positions (relative to the base, heading frame) vs reference."
     )
-    base_height: TrackingTerm = Field(description="Base height vs reference.")
-    base_lin_vel: TrackingTerm = Field(description="Base linear velocity vs reference.")
-    base_ang_vel: TrackingTerm = Field(description="Base angular velocity vs reference.")
 
 
 class Rewards(_Strict):
     """All reward terms and their shared settings."""
 
-    soft_dof_pos_limit: float = Field(
-        gt=0, le=1, description="Fraction of the joint range inside which no limit penalty applies."
-    )
     feet_air_time_target: float = Field(
         ge=0, description="Air time in s subtracted in the feet_air_time term."
     )

@@ -1,1 +1,1 @@
-"""Stage 4: PPO locomotion policy in MuJoCo guided by the frozen prior."""
+"""The locomotion policy: MuJoCo environment, rewards, PPO training, rollouts."""

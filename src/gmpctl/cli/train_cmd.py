@@ -1,0 +1,173 @@
+"""``gmpctl train``: a command artifact -> a PPO locomotion policy in MuJoCo."""
+
+from __future__ import annotations
+
+import os
+from contextlib import nullcontext
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from gmpctl.cli.options import DEFAULT_STORE_PATH, DeviceOpt, ForceOpt, JsonOpt, SeedOpt, StoreOpt
+from gmpctl.cli.output import Output, artifact_result
+from gmpctl.core.device import check_device_spec
+from gmpctl.core.errors import InputError
+from gmpctl.core.refs import REF_HELP
+
+_GUIDANCE = ("gmp", "none", "amp")
+_ANCHORS = ("reset", "continuous")
+
+
+def train(
+    command: Annotated[
+        str | None,
+        typer.Argument(
+            help=f"Command artifact giving the reference motion (default: the newest): {REF_HELP}.",
+            metavar="[REF]",
+            show_default=False,
+        ),
+    ] = None,
+    guidance: Annotated[
+        str, typer.Option("--guidance", help="gmp (the paper's), none (pure RL) or amp.")
+    ] = "gmp",
+    max_iterations: Annotated[
+        int, typer.Option("--max-iterations", min=1, help="PPO iterations.")
+    ] = 1500,
+    max_minutes: Annotated[
+        float | None,
+        typer.Option("--max-minutes", min=0.1, help="Stop at the first checkpoint after this."),
+    ] = None,
+    num_envs: Annotated[int, typer.Option("--num-envs", min=1, help="Environments.")] = 256,
+    no_r_dof: Annotated[
+        bool, typer.Option("--no-r-dof", help="Ablation: drop the joint-angle guidance term.")
+    ] = False,
+    no_r_keypos: Annotated[
+        bool, typer.Option("--no-r-keypos", help="Ablation: drop the keypoint guidance term.")
+    ] = False,
+    anchor: Annotated[
+        str,
+        typer.Option(
+            "--anchor",
+            help="reset: the reference rolls out on its own, re-anchored to the robot at "
+            "resets; continuous: re-anchored every step.",
+        ),
+    ] = "reset",
+    threads: Annotated[
+        int, typer.Option("--threads", min=0, help="Physics threads (0: every core).")
+    ] = 0,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="Continue from the run's newest checkpoint.")
+    ] = False,
+    name: Annotated[
+        str | None, typer.Option("--name", help="Artifact name (default: <profile>-<guidance>).")
+    ] = None,
+    store: StoreOpt = DEFAULT_STORE_PATH,
+    device: DeviceOpt = "cpu",
+    seed: SeedOpt = 0,
+    force: ForceOpt = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """Train the PPO locomotion policy (rsl-rl) in MuJoCo, guided online by the frozen
+    prior and command encoder (--guidance gmp), or without guidance (none).
+
+    Writes a policy artifact with the checkpoint, TorchScript and ONNX exports and their
+    metadata (policy.json); checkpoints and TensorBoard logs go to <store>/runs/train/.
+    Data-parallel: torchrun --nproc-per-node N -m gmpctl train ... (gloo on CPUs).
+    """
+    out = Output(as_json)
+    check_device_spec(device)
+    if guidance not in _GUIDANCE:
+        raise InputError(f"--guidance {guidance!r}: expected one of {', '.join(_GUIDANCE)}")
+    if anchor not in _ANCHORS:
+        raise InputError(f"--anchor {anchor!r}: expected one of {', '.join(_ANCHORS)}")
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    from gmpctl.command.commands import CommandConfig
+    from gmpctl.core.device import resolve_device
+    from gmpctl.core.store import ArtifactStore
+    from gmpctl.locomotion.config import TaskConfig
+    from gmpctl.locomotion.stage import TrainStageConfig, run_train
+    from gmpctl.locomotion.train import PPOSettings
+
+    task = TaskConfig(
+        guidance=guidance,  # type: ignore[arg-type]
+        r_dof=not no_r_dof,
+        r_keypos=not no_r_keypos,
+        anchor=anchor,  # type: ignore[arg-type]
+        commands=CommandConfig.from_profile("unitree_g1"),
+    )
+    ppo = PPOSettings(num_envs=num_envs, max_iterations=max_iterations, max_minutes=max_minutes)
+    config = TrainStageConfig(task=task, ppo=ppo, threads=threads)
+    with _progress(out, max_iterations) as on_chunk:
+        art, reused = run_train(
+            command,
+            config,
+            ArtifactStore(store),
+            seed=seed,
+            device=resolve_device(device),
+            force=force,
+            resume=resume,
+            name=name,
+            on_chunk=on_chunk,
+        )
+    m: dict[str, Any] = dict(art.manifest.metrics)
+    final = m.get("final", {})
+    payload = {
+        **artifact_result(art, reused),
+        "guidance": m["guidance"],
+        "iterations": m["iterations"],
+        "env_steps": m["env_steps"],
+        "final": final,
+        "train_seconds": m["train_seconds"],
+    }
+
+    def human(con: Console) -> None:
+        table = Table("figure", "value", title=f"train ({m['guidance']}, {m['iterations']} it)")
+        for key in (
+            "episode_length_s",
+            "episode_reward",
+            "reward.lin_vel_tracking",
+            "tracking.lin_vel_error",
+            "steps_per_s",
+        ):
+            if key in final:
+                table.add_row(key, f"{final[key]:.4g}")
+        con.print(table)
+        con.print(f"{art.ref}  {m['train_seconds']} s")
+        con.print(f"  {art.path}")
+
+    out.result(payload, human)
+
+
+def _progress(out: Output, total: int) -> Any:
+    if not out.interactive:
+        return nullcontext(None)
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    progress = Progress(
+        TextColumn("train"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.description}"),
+        console=out.err,
+        transient=True,
+    )
+
+    class _Callback:
+        def __enter__(self) -> Any:
+            progress.__enter__()
+            self.task = progress.add_task("", total=total)
+            return self.update
+
+        def __exit__(self, *exc: Any) -> None:
+            progress.__exit__(*exc)
+
+        def update(self, done: int, record: dict[str, float]) -> None:
+            text = (
+                f"episode {record['episode_length_s']:.1f} s  "
+                f"lin vel err {record.get('tracking.lin_vel_error', float('nan')):.2f} m/s"
+            )
+            progress.update(self.task, completed=done, description=text)
+
+    return _Callback()

@@ -1,0 +1,59 @@
+"""Settings of the locomotion task and its training (recorded in the policy artifact)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from gmpctl.command.commands import CommandConfig
+
+Guidance = Literal["gmp", "none", "amp"]
+Anchor = Literal["reset", "continuous"]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Randomization(_Model):
+    """Domain randomisation, drawn per environment at every reset (pushes during episodes)."""
+
+    friction: tuple[float, float] = Field(default=(0.5, 1.25), description="Floor friction.")
+    added_mass_kg: tuple[float, float] = Field(
+        default=(-1.0, 3.0), description="Mass added to the base body, kg."
+    )
+    gain_scale: tuple[float, float] = Field(
+        default=(0.9, 1.1), description="Scale of every PD gain pair (kp, kd)."
+    )
+    push_interval_s: float = Field(default=8.0, gt=0, description="Mean time between pushes.")
+    push_velocity: float = Field(default=0.5, ge=0, description="Max xy velocity kick, m/s.")
+    obs_noise: float = Field(
+        default=1.0, ge=0, description="Scale of the observation noise (0: none)."
+    )
+
+
+class TaskConfig(_Model):
+    """The environment: episodes, termination, guidance, commands, randomisation."""
+
+    episode_s: float = Field(default=20.0, gt=0, description="Episode length (time-out), s.")
+    guidance: Guidance = Field(default="gmp", description="gmp, none (pure RL) or amp.")
+    r_dof: bool = Field(default=True, description="The joint-angle guidance term (ablation).")
+    r_keypos: bool = Field(default=True, description="The keypoint guidance term (ablation).")
+    anchor: Anchor = Field(
+        default="reset",
+        description="reset: the reference rolls out from its own output and is re-anchored "
+        "to the robot's measured state at resets; continuous: re-anchored every step.",
+    )
+    min_base_height: float = Field(
+        default=0.45, gt=0, description="A base below this height (m) is a fall."
+    )
+    max_tilt_cos: float = Field(
+        default=0.5,
+        description="A fall when the base's up axis has a world z below this (cos of tilt).",
+    )
+    action_clip: float = Field(default=10.0, gt=0, description="Actions clipped to +-.")
+    commands: CommandConfig = Field(default_factory=CommandConfig, description="Commands.")
+    randomization: Randomization = Field(
+        default_factory=Randomization, description="Domain randomisation."
+    )

@@ -1,0 +1,460 @@
+"""The locomotion task: the profile's robot in MuJoCo, many environments stepped together,
+rewarded for following velocity commands and, with GMP guidance, the reference motion
+the frozen prior generates online.
+
+Control: the policy acts at ``1 / (timestep * decimation)`` Hz (G1: 0.005 s x 4 = 50 Hz,
+the rate of the motion data and of the prior, so one policy step is one reference frame).
+Actions are PD targets ``q_default + action_scale * a`` of the active joints; MuJoCo's
+position servos (``actuators="pd"``) apply ``kp (q* - q) - kd qdot``, clipped to the
+torque limit, at every physics substep; locked joints are welded.
+
+Observation groups (rsl-rl TensorDict): ``policy`` = base angular velocity (body frame,
+x0.25), projected gravity, command (divided by its range half-width), joint positions
+minus default, joint velocities (x0.05), last action, and with ``gmp`` guidance the
+next reference frame m_{t+1} (normalised as the prior's); ``critic`` = the same without
+noise plus base linear velocity (body frame, x2), base height, foot contacts, floor
+friction and added base mass (privileged). The layout is :attr:`LocomotionEnv.obs_layout`.
+
+Rewards (profile ``rewards``; every term logged per step as ``/reward/<term>``):
+task ``lin_vel_tracking`` exp(-|v_xy - c_xy|^2 / sigma) (heading frame) and
+``ang_vel_tracking``; guidance ``joint_pos`` exp(-||q - q_ref|| / sigma) and
+``keypoint_pos`` (keypoints minus base, heading frame); regularisation as the profile
+lists it. Terminations: base below ``min_base_height``, tilted beyond ``max_tilt_cos``,
+or a ``contacts.terminate`` body touching the floor; time-outs are reported as such.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from gmpctl.command.commands import sample_commands, sample_intervals
+from gmpctl.core.robot_profile import RobotProfile
+from gmpctl.locomotion.backend import MujocoBatchBackend, PhysicsBackend
+from gmpctl.locomotion.config import TaskConfig
+from gmpctl.locomotion.frames import quat_rotate, quat_rotate_inverse, robot_features, yaw
+from gmpctl.locomotion.reference import ReferenceGenerator
+from gmpctl.locomotion.scene import Scene, build_scene
+
+#: Observation scales (legged_gym's) and noise amplitudes (uniform, before scaling).
+ANG_VEL_SCALE, DOF_VEL_SCALE, LIN_VEL_SCALE = 0.25, 0.05, 2.0
+NOISE = {"ang_vel": 0.2, "gravity": 0.05, "dof_pos": 0.01, "dof_vel": 1.5}
+
+
+@dataclass(frozen=True)
+class ObsLayout:
+    """Names and sizes of the observation blocks, in order, per group."""
+
+    policy: tuple[tuple[str, int], ...]
+    critic: tuple[tuple[str, int], ...]
+
+    def to_dict(self) -> dict[str, list[list[Any]]]:
+        return {"policy": [list(b) for b in self.policy], "critic": [list(b) for b in self.critic]}
+
+
+class LocomotionEnv(VecEnv):
+    """Batched MuJoCo locomotion environments (an rsl-rl ``VecEnv``)."""
+
+    def __init__(
+        self,
+        profile: RobotProfile,
+        config: TaskConfig,
+        *,
+        num_envs: int,
+        seed: int,
+        reference: ReferenceGenerator | None = None,
+        backend: PhysicsBackend | None = None,
+        scene: Scene | None = None,
+        nthread: int | None = None,
+        device: str = "cpu",
+    ) -> None:
+        if config.guidance == "gmp" and reference is None:
+            raise ValueError("gmp guidance needs a reference generator")
+        self.profile, self.config, self.device = profile, config, device
+        self.scene = scene or build_scene(profile)
+        self.backend = backend or MujocoBatchBackend(self.scene.model, num_envs, nthread)
+        self.reference = reference if config.guidance == "gmp" else None
+        idx = self.scene.index
+        self.idx = idx
+        self.num_envs = num_envs
+        self.num_actions = len(idx.joint_names)
+        self.decimation = profile.physics.decimation
+        self.dt = profile.physics.timestep * self.decimation
+        self.max_episode_length = round(config.episode_s / self.dt)
+        self.cfg: dict[str, Any] = {"task": config.model_dump(mode="json")}
+        self.generator = torch.Generator().manual_seed(seed)
+        self.rng = np.random.default_rng(seed)
+        self.action_scale = profile.control.action_scale
+        f = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)  # noqa: E731
+        self.q_default = f(idx.default_joints)
+        self.kp0 = f([profile.gains(n).kp for n in idx.joint_names])
+        self.key_bodies = idx.keypoint_body_ids
+        self.key_local = f(idx.keypoint_local_pos)
+        self.base_body = idx.base_body_id
+        self.q_adr, self.v_adr = idx.qpos_adr, idx.dof_adr
+        self.bq, self.bv = idx.base_qpos_adr, idx.base_dof_adr
+        self.init_qpos = np.asarray(self.scene.model.key_qpos[0], dtype=np.float64)
+        self.cmd_scale = config.commands.scale
+        self._init_randomization()
+        n, j = num_envs, self.num_actions
+        z = lambda *s: torch.zeros(*s)  # noqa: E731
+        self.actions, self.last_actions, self.last_last_actions = z(n, j), z(n, j), z(n, j)
+        self.last_dof_vel = z(n, j)
+        self.air_time, self.last_contact = z(n, 2), torch.zeros(n, 2, dtype=torch.bool)
+        self.command = z(n, 3)
+        self.to_resample = torch.zeros(n, dtype=torch.long)
+        self.to_push = torch.zeros(n, dtype=torch.long)
+        self.episode_length_buf = torch.zeros(n, dtype=torch.long)
+        self.prev_keypoints = z(n, len(idx.keypoint_names), 3)
+        self.ref_next = z(n, self.reference.layout.dim) if self.reference else z(n, 0)
+        self.log_sums: dict[str, tuple[float, int]] = {}
+        self._read()
+        self.reset_envs(torch.arange(n))
+        self.obs_layout = self._obs_layout()
+
+    # ------------------------------------------------------------------ state
+
+    def _read(self) -> None:
+        """Pull the backend's state into torch tensors (float32)."""
+        b = self.backend
+        qpos = torch.from_numpy(b.qpos()).float()
+        qvel = torch.from_numpy(b.qvel()).float()
+        self.base_pos = qpos[:, self.bq : self.bq + 3]
+        self.base_quat = qpos[:, self.bq + 3 : self.bq + 7]
+        self.lin_vel_w = qvel[:, self.bv : self.bv + 3]
+        self.ang_vel_b = qvel[:, self.bv + 3 : self.bv + 6]
+        self.ang_vel_w = quat_rotate(self.base_quat, self.ang_vel_b)
+        self.dof_pos = qpos[:, self.q_adr]
+        self.dof_vel = qvel[:, self.v_adr]
+        xpos = torch.from_numpy(b.xpos()[:, self.key_bodies]).float()
+        xmat = torch.from_numpy(b.xmat()[:, self.key_bodies]).float().view(self.num_envs, -1, 3, 3)
+        self.keypoints = xpos + torch.einsum("bkij,kj->bki", xmat, self.key_local)
+        self.torques = torch.from_numpy(np.array(b.actuator_force(), dtype=np.float32))
+        sensors = torch.from_numpy(b.sensordata()).float()
+        s = self.scene.sensors
+        self.contact = sensors[:, list(s.foot_found)] > 0
+        self.foot_force = torch.stack(
+            [sensors[:, s.foot_force[0]], sensors[:, s.foot_force[1]]], dim=1
+        )
+        self.self_contacts = sensors[:, s.self_found]
+        self.fell_on_body = (
+            (sensors[:, list(s.fall_found)] > 0).any(dim=1)
+            if s.fall_found
+            else torch.zeros(self.num_envs, dtype=torch.bool)
+        )
+        self.gravity_b = quat_rotate_inverse(
+            self.base_quat, torch.tensor([0.0, 0.0, -1.0]).expand(self.num_envs, 3)
+        )
+
+    def features(self, keypoint_vel: torch.Tensor | None = None) -> torch.Tensor:
+        """``(B, D)`` raw feature frames of the robots' current state."""
+        kv = torch.zeros_like(self.keypoints) if keypoint_vel is None else keypoint_vel
+        assert self.reference is not None
+        return robot_features(
+            self.reference.layout,
+            self.base_pos,
+            self.base_quat,
+            self.lin_vel_w,
+            self.ang_vel_w,
+            self.dof_pos,
+            self.keypoints,
+            kv,
+        )
+
+    # ---------------------------------------------------------- randomisation
+
+    def _init_randomization(self) -> None:
+        self.friction = torch.ones(self.num_envs)
+        self.added_mass = torch.zeros(self.num_envs)
+        self.gain_scale = torch.ones(self.num_envs)
+        if not isinstance(self.backend, MujocoBatchBackend):
+            self._dr = False
+            return
+        self._dr = True
+        model = self.scene.model
+        self._floor = int(model.geom("floor").id)
+        self._geom_friction = self.backend.expand("geom_friction")
+        self._body_mass = self.backend.expand("body_mass")
+        self._gainprm = self.backend.expand("actuator_gainprm")
+        self._biasprm = self.backend.expand("actuator_biasprm")
+        self._mass0 = float(model.body_mass[self.base_body])
+        self._gain0 = np.array(model.actuator_gainprm[:, 0])
+        self._bias0 = np.array(model.actuator_biasprm[:, 1:3])
+
+    def _randomize(self, ids: np.ndarray) -> None:
+        if not self._dr or len(ids) == 0:
+            return
+        r = self.config.randomization
+        n = len(ids)
+        fr = self.rng.uniform(*r.friction, n)
+        mass = self.rng.uniform(*r.added_mass_kg, n)
+        gain = self.rng.uniform(*r.gain_scale, n)
+        self._geom_friction[ids, self._floor, 0] = fr
+        self._body_mass[ids, self.base_body] = self._mass0 + mass
+        self._gainprm[ids, :, 0] = self._gain0[None] * gain[:, None]
+        self._biasprm[ids, :, 1:3] = self._bias0[None] * gain[:, None, None]
+        self.friction[ids] = torch.from_numpy(fr).float()
+        self.added_mass[ids] = torch.from_numpy(mass).float()
+        self.gain_scale[ids] = torch.from_numpy(gain).float()
+
+    # ------------------------------------------------------------------ reset
+
+    def reset_envs(self, ids: torch.Tensor) -> None:
+        """Restart environments ``ids``: default pose (joint noise, random heading),
+        fresh commands and randomisation, reference anchored to the new state."""
+        n = int(ids.numel())
+        if n == 0:
+            return
+        ids_np = ids.numpy()
+        self._randomize(ids_np)
+        qpos = np.tile(self.init_qpos, (n, 1))
+        qpos[:, self.q_adr] += self.rng.uniform(-0.05, 0.05, (n, len(self.q_adr)))
+        heading = self.rng.uniform(-math.pi, math.pi, n)
+        qpos[:, self.bq + 3] = np.cos(heading / 2)
+        qpos[:, self.bq + 6] = np.sin(heading / 2)
+        qvel = np.zeros((n, self.backend.qvel().shape[1]))
+        self.backend.reset(ids_np, qpos, qvel)
+        self._read()
+        for buf in (
+            self.actions,
+            self.last_actions,
+            self.last_last_actions,
+            self.last_dof_vel,
+            self.air_time,
+        ):
+            buf[ids] = 0.0
+        self.last_contact[ids] = False
+        self.episode_length_buf[ids] = 0
+        self.prev_keypoints[ids] = self.keypoints[ids]
+        cc = self.config.commands
+        self.command[ids] = sample_commands(cc, n, self.generator)
+        self.to_resample[ids] = sample_intervals(cc, n, 1 / self.dt, self.generator)
+        self.to_push[ids] = self._push_intervals(n)
+        if self.reference is not None:
+            self.reference.anchor(ids, self.features()[ids])
+            self.ref_next[ids] = self.reference.advance_some(ids, self.command[ids])
+
+    def _push_intervals(self, n: int) -> torch.Tensor:
+        mean = self.config.randomization.push_interval_s / self.dt
+        return (torch.rand(n, generator=self.generator) * 2 * mean).long() + 1
+
+    # ------------------------------------------------------------ observations
+
+    def _obs_layout(self) -> ObsLayout:
+        j = self.num_actions
+        policy: list[tuple[str, int]] = [
+            ("base_ang_vel", 3),
+            ("projected_gravity", 3),
+            ("command", 3),
+            ("dof_pos", j),
+            ("dof_vel", j),
+            ("last_action", j),
+        ]
+        if self.reference is not None:
+            policy.append(("reference_next", self.reference.layout.dim))
+        critic = [
+            *policy,
+            ("base_lin_vel", 3),
+            ("base_height", 1),
+            ("foot_contact", 2),
+            ("friction", 1),
+            ("added_mass", 1),
+        ]
+        return ObsLayout(tuple(policy), tuple(critic))
+
+    def observations(self) -> TensorDict:
+        """The ``policy`` and ``critic`` groups of the current state."""
+        clean = [
+            self.ang_vel_b * ANG_VEL_SCALE,
+            self.gravity_b,
+            self.command / self.cmd_scale,
+            self.dof_pos - self.q_default,
+            self.dof_vel * DOF_VEL_SCALE,
+            self.actions,
+        ]
+        noisy = list(clean)
+        k = self.config.randomization.obs_noise
+        if k > 0:
+            scales = (
+                NOISE["ang_vel"] * ANG_VEL_SCALE,
+                NOISE["gravity"],
+                0.0,
+                NOISE["dof_pos"],
+                NOISE["dof_vel"] * DOF_VEL_SCALE,
+                0.0,
+            )
+            for i, s in enumerate(scales):
+                if s:
+                    u = torch.rand(clean[i].shape, generator=self.generator) * 2 - 1
+                    noisy[i] = clean[i] + k * s * u
+        if self.reference is not None:
+            clean.append(self.ref_next)
+            noisy.append(self.ref_next)
+        lin_vel_b = quat_rotate_inverse(self.base_quat, self.lin_vel_w) * LIN_VEL_SCALE
+        privileged = [
+            lin_vel_b,
+            self.base_pos[:, 2:3],
+            self.contact.float(),
+            self.friction[:, None],
+            self.added_mass[:, None],
+        ]
+        return TensorDict(
+            {"policy": torch.cat(noisy, dim=-1), "critic": torch.cat(clean + privileged, dim=-1)},
+            batch_size=[self.num_envs],
+        )
+
+    def get_observations(self) -> TensorDict:
+        return self.observations()
+
+    # ------------------------------------------------------------------ step
+
+    def rewards(self) -> dict[str, torch.Tensor]:
+        """Every reward term ``(B,)``, weighted (profile ``rewards``)."""
+        rw = self.profile.rewards
+        task, reg, guid = rw.task, rw.regularization, rw.guidance
+        heading = yaw(self.base_quat)
+        from gmpctl.locomotion.frames import into_heading
+
+        v_h = into_heading(self.lin_vel_w, heading)
+        w_z = self.ang_vel_w[:, 2]
+        err_lin = ((v_h[:, :2] - self.command[:, :2]) ** 2).sum(dim=1)
+        err_yaw = (w_z - self.command[:, 2]) ** 2
+        first_contact = (self.air_time > 0) & self.contact & ~self.last_contact
+        moving = (self.command[:, :2].norm(dim=1) > 0.1).float()
+        air = ((self.air_time - rw.feet_air_time_target) * first_contact).sum(dim=1) * moving
+        terms = {
+            "lin_vel_tracking": task.lin_vel_tracking.weight
+            * torch.exp(-err_lin / float(task.lin_vel_tracking.sigma or 1.0)),
+            "ang_vel_tracking": task.ang_vel_tracking.weight
+            * torch.exp(-err_yaw / float(task.ang_vel_tracking.sigma or 1.0)),
+            "lin_vel_z": reg.lin_vel_z.weight * self.lin_vel_w[:, 2] ** 2,
+            "ang_vel_xy": reg.ang_vel_xy.weight * (self.ang_vel_b[:, :2] ** 2).sum(dim=1),
+            "orientation": reg.orientation.weight * (self.gravity_b[:, :2] ** 2).sum(dim=1),
+            "torques": reg.torques.weight * (self.torques**2).sum(dim=1),
+            "dof_vel": reg.dof_vel.weight * (self.dof_vel**2).sum(dim=1),
+            "dof_acc": reg.dof_acc.weight
+            * (((self.dof_vel - self.last_dof_vel) / self.dt) ** 2).sum(dim=1),
+            "action_rate": reg.action_rate.weight
+            * ((self.actions - self.last_actions) ** 2).sum(dim=1),
+            "action_smoothness": reg.action_smoothness.weight
+            * ((self.actions - 2 * self.last_actions + self.last_last_actions) ** 2).sum(dim=1),
+            "dof_deviation": reg.dof_deviation.weight
+            * (self.dof_pos - self.q_default).abs().sum(dim=1),
+            "feet_air_time": reg.feet_air_time.weight * air,
+            "no_fly": reg.no_fly.weight * self.contact.any(dim=1).float(),
+            "self_collision": reg.self_collision.weight * self.self_contacts,
+        }
+        if self.reference is not None:
+            ref = self.reference.raw()
+            s = self.reference.layout.slices
+            q_ref = ref[:, s["q"]]
+            p_ref = ref[:, s["p_key"]]
+            p = into_heading(self.keypoints - self.base_pos[:, None], heading).flatten(1)
+            if self.config.r_dof:
+                terms["joint_pos"] = guid.joint_pos.weight * torch.exp(
+                    -(self.dof_pos - q_ref).norm(dim=1) / float(guid.joint_pos.sigma or 1.0)
+                )
+            if self.config.r_keypos:
+                terms["keypoint_pos"] = guid.keypoint_pos.weight * torch.exp(
+                    -(p - p_ref).norm(dim=1) / float(guid.keypoint_pos.sigma or 1.0)
+                )
+        return terms
+
+    def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
+        """rsl-rl's :meth:`VecEnv.step`: PD targets for ``decimation`` substeps, then
+        rewards, terminations, resets, command changes, pushes and the next reference.
+
+        The per-step tensors are small, so torch runs them on one thread: its worker
+        threads would otherwise spin against MuJoCo's (measured: 3.5x slower steps)."""
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)
+        try:
+            return self._step(actions)
+        finally:
+            torch.set_num_threads(threads)
+
+    def _step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
+        clip = self.config.action_clip
+        self.last_last_actions = self.last_actions
+        self.last_actions = self.actions
+        self.actions = actions.detach().float().clamp(-clip, clip)
+        self.last_dof_vel = self.dof_vel
+        target = self.q_default + self.action_scale * self.actions
+        self.backend.set_ctrl(target.double().numpy())
+        self.backend.step(self.decimation)
+        self._read()
+        self.air_time += self.dt
+        terms = self.rewards()
+        self.air_time *= ~self.contact
+        self.last_contact = self.contact
+        up_z = -self.gravity_b[:, 2]
+        fell = (
+            (self.base_pos[:, 2] < self.config.min_base_height)
+            | (up_z < self.config.max_tilt_cos)
+            | self.fell_on_body
+        )
+        self.episode_length_buf += 1
+        timed_out = (self.episode_length_buf >= self.max_episode_length) & ~fell
+        reward = torch.stack(list(terms.values())).sum(dim=0)
+        term = self.profile.rewards.regularization.termination.weight
+        reward = reward + term * fell.float()
+        terms["termination"] = term * fell.float()
+        reward = reward * self.dt  # legged_gym: reward rates times the policy step
+        dones = fell | timed_out
+        kv = (self.keypoints - self.prev_keypoints) / self.dt
+        self.prev_keypoints = self.keypoints.clone()
+        log = {f"/reward/{k}": (v * self.dt).mean() for k, v in terms.items()}
+        log["/episode/fall_rate"] = fell.float().mean()
+        err = (self._heading_velocity()[:, :2] - self.command[:, :2]).norm(dim=1)
+        log["/tracking/lin_vel_error"] = err.mean()
+        done_ids = dones.nonzero().flatten()
+        if done_ids.numel():
+            log["/episode/length_s"] = self.episode_length_buf[done_ids].float().mean() * self.dt
+        self.reset_envs(done_ids)
+        self._resample_and_push()
+        if self.reference is not None:
+            if self.config.anchor == "continuous":
+                live = (~dones).nonzero().flatten()
+                self.reference.anchor(live, self.features(kv)[live])
+            self.ref_next = self.reference.advance(self.command)
+        for key, value in log.items():
+            total, count = self.log_sums.get(key, (0.0, 0))
+            self.log_sums[key] = (total + float(value), count + 1)
+        extras = {"time_outs": timed_out, "log": log}
+        return self.observations(), reward, dones, extras
+
+    def pop_log(self) -> dict[str, float]:
+        """Mean of every logged value since the last call (then cleared)."""
+        out = {k: total / max(count, 1) for k, (total, count) in self.log_sums.items()}
+        self.log_sums = {}
+        return out
+
+    def _heading_velocity(self) -> torch.Tensor:
+        from gmpctl.locomotion.frames import into_heading
+
+        return into_heading(self.lin_vel_w, yaw(self.base_quat))
+
+    def _resample_and_push(self) -> None:
+        self.to_resample -= 1
+        due = (self.to_resample <= 0).nonzero().flatten()
+        if due.numel():
+            cc = self.config.commands
+            self.command[due] = sample_commands(cc, int(due.numel()), self.generator)
+            self.to_resample[due] = sample_intervals(
+                cc, int(due.numel()), 1 / self.dt, self.generator
+            )
+        self.to_push -= 1
+        push = (self.to_push <= 0).nonzero().flatten()
+        v = self.config.randomization.push_velocity
+        if push.numel():
+            if v > 0:
+                qvel = self.backend.qvel()
+                kick = self.rng.uniform(-v, v, (int(push.numel()), 2))
+                qvel[push.numpy(), self.bv : self.bv + 2] += kick
+            self.to_push[push] = self._push_intervals(int(push.numel()))

@@ -1,0 +1,83 @@
+"""Deployment exports of a trained policy: TorchScript, ONNX and a metadata file.
+
+``policy.pt`` (TorchScript) and ``policy.onnx`` map the ``policy`` observation vector
+(observation normalisation included) to the action; ``policy.json`` says everything a
+robot-side controller needs to use them: joint names and order, default pose, PD gains and
+torque limits, action scale, observation layout and scales, command scale, control rate,
+and (GMP) the prior and command encoder the reference observation comes from.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from gmpctl.locomotion.env import ANG_VEL_SCALE, DOF_VEL_SCALE, LIN_VEL_SCALE, LocomotionEnv
+
+
+def _gains(g: Any) -> dict[str, float]:
+    return {"kp": g.kp, "kd": g.kd, "torque_limit": g.torque_limit}
+
+
+def metadata(env: LocomotionEnv, reference_id: str | None) -> dict[str, Any]:
+    """The contents of ``policy.json``."""
+    prof = env.profile
+    names = list(env.idx.joint_names)
+    return {
+        "robot_profile": prof.name,
+        "joint_names": names,
+        "default_joint_pos": [float(v) for v in env.q_default],
+        "pd_gains": {
+            n: {
+                "kp": prof.gains(n).kp,
+                "kd": prof.gains(n).kd,
+                "torque_limit": prof.gains(n).torque_limit,
+            }
+            for n in names
+        },
+        "action": "target joint position = default_joint_pos + action_scale * action",
+        "action_scale": env.action_scale,
+        "action_clip": env.config.action_clip,
+        "control_rate_hz": 1.0 / env.dt,
+        "physics": {"timestep": prof.physics.timestep, "decimation": env.decimation},
+        "observation_layout": env.obs_layout.to_dict(),
+        "observation_scales": {
+            "base_ang_vel": ANG_VEL_SCALE,
+            "dof_vel": DOF_VEL_SCALE,
+            "base_lin_vel": LIN_VEL_SCALE,
+            "command": [float(v) for v in 1.0 / env.cmd_scale],
+            "dof_pos": "minus default_joint_pos",
+        },
+        "observation_normalisation": "inside the exported networks (rsl-rl empirical)",
+        "guidance": env.config.guidance,
+        "reference_command_artifact": reference_id,
+        "frames": "base angular velocity and projected gravity in the base frame; command "
+        "in the heading frame (vx, vy m/s, yaw rate rad/s)",
+    }
+
+
+def export_policy(
+    runner: Any, env: LocomotionEnv, file: Callable[[str], Path], reference_id: str | None
+) -> None:
+    """Write ``policy.pt``, ``policy.onnx`` and ``policy.json`` through ``file``."""
+    policy = runner.alg.get_policy()
+    jit = torch.jit.script(policy.as_jit().to("cpu"))
+    jit.save(str(file("policy.pt")))
+    onnx_model = policy.as_onnx(verbose=False).to("cpu").eval()
+    torch.onnx.export(
+        onnx_model,
+        onnx_model.get_dummy_inputs(),
+        str(file("policy.onnx")),
+        export_params=True,
+        opset_version=18,
+        input_names=onnx_model.input_names,
+        output_names=onnx_model.output_names,
+        dynamo=False,
+    )
+    file("policy.json").write_text(
+        json.dumps(metadata(env, reference_id), indent=2) + "\n", encoding="utf-8"
+    )

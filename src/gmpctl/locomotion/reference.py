@@ -1,0 +1,71 @@
+"""The online reference motion: the frozen prior and command encoder stepping in lockstep
+with the environments (batched torch, no loop over environments).
+
+Every policy step the generator advances each environment's reference by one frame,
+``m_{t+1} = f_phi(f_psi(c_t, m_t), m_t)`` (normalised features). How ``m_t`` is chosen
+(:class:`~gmpctl.locomotion.config.TaskConfig.anchor`):
+
+* ``reset``: the reference rolls out from its own previous output, and at a reset is
+  re-anchored to the robot's measured state (its feature frame). The reference then stays
+  a natural motion of its own (the prior only ever sees its own kind of frames), at the
+  cost of drifting away from a robot that lags behind it;
+* ``continuous``: re-anchored to the robot's measured state every step: the reference is
+  always one natural step ahead of where the robot is, but the prior is fed simulated
+  frames, outside the data it was trained on.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from gmpctl.command.encoder import CommandEncoder
+from gmpctl.prior.figures import Prior
+
+
+class ReferenceGenerator:
+    """Per-environment reference frames of a prior + encoder."""
+
+    def __init__(self, prior: Prior, encoder: CommandEncoder, num_envs: int, device: str) -> None:
+        self.model = prior.model.to(device).eval()
+        self.encoder = encoder.to(device).eval()
+        self.mean, self.std = prior.mean.float().to(device), prior.std.float().to(device)
+        self.layout = prior.layout
+        self.state = torch.zeros(num_envs, prior.layout.dim, device=device)
+
+    def normalise(self, raw: torch.Tensor) -> torch.Tensor:
+        """Raw features -> the prior's normalised features."""
+        return (raw - self.mean) / self.std
+
+    def raw(self) -> torch.Tensor:
+        """``(B, D)`` raw features of the current reference frames."""
+        return self.state * self.std + self.mean
+
+    def anchor(self, ids: torch.Tensor, raw: torch.Tensor) -> None:
+        """Set the reference of environments ``ids`` to the raw frames ``raw``."""
+        if ids.numel():
+            self.state[ids] = self.normalise(raw.float())
+
+    @torch.no_grad()
+    def advance_some(self, ids: torch.Tensor, command: torch.Tensor) -> torch.Tensor:
+        """Step only the references ``ids`` under ``command (n, 3)``; their new frames."""
+        cur = self.state[ids]
+        nxt = self.model.decode(self.encoder(command, cur), cur)
+        self.state[ids] = nxt
+        return nxt
+
+    @torch.no_grad()
+    def advance(self, command: torch.Tensor) -> torch.Tensor:
+        """Step every reference one frame under ``command (B, 3)``; the new normalised frames."""
+        z = self.encoder(command, self.state)
+        self.state = self.model.decode(z, self.state)
+        return self.state
+
+
+def reference_from_artifact(
+    store: object, art: object, num_envs: int, device: str = "cpu"
+) -> ReferenceGenerator:
+    """The generator of a ``command`` artifact (its prior and encoder)."""
+    from gmpctl.command.stage import load_command
+
+    model = load_command(store, art, device)  # type: ignore[arg-type]
+    return ReferenceGenerator(model.prior, model.encoder, num_envs, device)

@@ -1,0 +1,151 @@
+"""The train stage: a command artifact (prior + encoder) -> a ``policy`` artifact.
+
+The artifact holds ``model.pt`` (rsl-rl checkpoint: actor, critic, optimiser), the
+deployment exports (:mod:`gmpctl.locomotion.export`), the TensorBoard logs, and in its
+manifest the task and PPO settings, the command artifact it was trained with (input; its
+lineage gives the prior and the motion) and the training history per checkpoint.
+Checkpoints go to ``<store>/runs/train/<artifact folder>/`` for ``--resume``.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import torch
+from pydantic import BaseModel, ConfigDict, Field
+
+from gmpctl.core.errors import InputError, NotImplementedYet
+from gmpctl.core.store import Artifact, ArtifactStore
+from gmpctl.locomotion.config import TaskConfig
+from gmpctl.locomotion.train import TENSORBOARD_DIR, PPOSettings, train_policy
+
+STAGE = "train"
+#: Bump when the algorithm changes what it outputs for the same config.
+STAGE_VERSION = 1
+RUNS_DIR = "runs"
+
+
+class TrainStageConfig(BaseModel):
+    """Everything that decides the output of ``gmpctl train`` (recorded)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    profile: str = Field(default="unitree_g1", description="Robot profile.")
+    task: TaskConfig = Field(default_factory=TaskConfig, description="The environment.")
+    ppo: PPOSettings = Field(default_factory=PPOSettings, description="PPO settings.")
+    threads: int = Field(default=0, ge=0, description="Physics threads (0: every core).")
+
+
+def input_command(store: ArtifactStore, ref: str | None) -> Artifact:
+    """The command artifact named, or the newest one."""
+    if ref:
+        return store.resolve(ref, "command")
+    arts = store.artifacts("command")
+    if not arts:
+        raise InputError(
+            f"store {store.root}: no command artifact; run `gmpctl fit-command` first or give a REF"
+        )
+    return max(arts, key=lambda a: a.manifest.created_at)
+
+
+def run_train(
+    ref: str | None,
+    config: TrainStageConfig,
+    store: ArtifactStore,
+    *,
+    seed: int = 0,
+    device: str = "cpu",
+    force: bool = False,
+    resume: bool = False,
+    name: str | None = None,
+    on_chunk: Callable[[int, dict[str, float]], None] | None = None,
+) -> tuple[Artifact, bool]:
+    """Train the policy; returns the artifact and whether an identical one was reused."""
+    from gmpctl.core.robot_profile import load_robot_profile
+    from gmpctl.locomotion.env import LocomotionEnv
+    from gmpctl.locomotion.export import export_policy
+    from gmpctl.locomotion.reference import reference_from_artifact
+
+    if config.task.guidance == "amp":
+        raise NotImplementedYet("gmpctl train --guidance amp: not implemented yet")
+    command = input_command(store, ref)
+    rank = int(os.getenv("RANK", "0"))
+    plan = store.plan(
+        kind="policy",
+        name=name or f"{config.profile}-{config.task.guidance}",
+        stage=STAGE,
+        stage_version=STAGE_VERSION,
+        config={**config.model_dump(mode="json"), "seed": seed},
+        inputs=[command],
+    )
+    found = store.existing(plan)
+    if found is not None and not force:
+        return found, True
+    began = time.perf_counter()
+    run_dir = store.root / RUNS_DIR / STAGE / plan.folder_name / f"rank{rank}"
+    if not resume and run_dir.exists():
+        shutil.rmtree(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    profile = load_robot_profile(config.profile)
+    n = config.ppo.num_envs
+    reference = (
+        reference_from_artifact(store, command, n, device)
+        if config.task.guidance == "gmp"
+        else None
+    )
+    env = LocomotionEnv(
+        profile,
+        config.task,
+        num_envs=n,
+        seed=seed + rank,
+        reference=reference,
+        nthread=config.threads or None,
+        device=device,
+    )
+    runner, history, resumed = train_policy(
+        env,
+        config.ppo,
+        seed=seed + rank,
+        run_dir=run_dir,
+        resume=resume,
+        device=device,
+        on_chunk=on_chunk,
+    )
+    if rank != 0:
+        raise SystemExit(0)
+    with store.draft(plan, seed=seed, device=device, force=force) as draft:
+        runner.save(str(draft.file("model.pt")), infos={"history": history})
+        export_policy(runner, env, draft.file, command.manifest.id if reference else None)
+        _copy_tensorboard(run_dir, draft.file)
+        draft.metrics.update(
+            {
+                "guidance": config.task.guidance,
+                "iterations": int(history[-1]["iteration"]) if history else 0,
+                "resumed_from_iteration": resumed,
+                "env_steps": history[-1]["env_steps"] if history else 0,
+                "history": history,
+                "final": history[-1] if history else {},
+                "world_size": int(os.getenv("WORLD_SIZE", "1")),
+                "train_seconds": round(time.perf_counter() - began, 2),
+            }
+        )
+    assert draft.artifact is not None
+    return draft.artifact, False
+
+
+def _copy_tensorboard(run_dir: Path, file: Callable[[str], Path]) -> None:
+    board = run_dir / TENSORBOARD_DIR
+    for path in sorted(board.rglob("*tfevents*")) if board.is_dir() else []:
+        shutil.copyfile(path, file(f"{TENSORBOARD_DIR}/{path.relative_to(board).as_posix()}"))
+
+
+def load_policy(art: Artifact) -> torch.jit.ScriptModule:
+    """The TorchScript policy of a policy artifact."""
+    if art.manifest.kind != "policy":
+        raise InputError(f"{art.ref}: a {art.manifest.kind} artifact; expected a policy")
+    return torch.jit.load(str(art.file("policy.pt")), map_location="cpu")

@@ -1,0 +1,185 @@
+"""PPO training of the locomotion policy with rsl-rl's ``OnPolicyRunner``.
+
+Actor and critic MLPs [512, 256, 128] with ELU, learning rate 1e-3 (the paper's), with
+empirical observation normalisation. Training runs in chunks of ``checkpoint_every``
+iterations; each chunk ends with a checkpoint (models, optimiser, iteration, history) so
+``--resume`` continues an interrupted run. rsl-rl's per-iteration report goes to
+``rsl_rl.log`` in the run folder, its TensorBoard logs to ``tensorboard/``.
+
+Data-parallel scale-out (``torchrun --nproc-per-node N -m gmpctl train ...``): every rank
+steps its own environments (seeded ``seed + rank``) and rsl-rl averages the gradients;
+on a CPU the process group uses gloo (rsl-rl itself only knows NCCL on CUDA devices).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import torch
+from pydantic import BaseModel, ConfigDict, Field
+
+from gmpctl.locomotion.env import LocomotionEnv
+
+CHECKPOINT = "checkpoint.pt"
+TENSORBOARD_DIR = "tensorboard"
+LOG_FILE = "rsl_rl.log"
+
+ChunkCallback = Callable[[int, dict[str, float]], None]
+
+
+class PPOSettings(BaseModel):
+    """PPO settings of the policy (recorded)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    num_envs: int = Field(default=256, ge=1, description="Environments (per rank).")
+    steps_per_env: int = Field(default=24, ge=1, description="Steps per env per iteration.")
+    max_iterations: int = Field(default=1500, ge=1, description="PPO iterations.")
+    hidden: tuple[int, ...] = Field(default=(512, 256, 128), description="Actor/critic sizes.")
+    learning_rate: float = Field(default=1e-3, gt=0, description="Adam learning rate.")
+    init_std: float = Field(default=1.0, gt=0, description="Initial action std.")
+    entropy_coef: float = Field(default=0.01, ge=0, description="Entropy bonus.")
+    gamma: float = Field(default=0.99, gt=0, le=1, description="Discount.")
+    lam: float = Field(default=0.95, gt=0, le=1, description="GAE lambda.")
+    epochs: int = Field(default=5, ge=1, description="Learning epochs per iteration.")
+    mini_batches: int = Field(default=4, ge=1, description="Mini-batches per epoch.")
+    checkpoint_every: int = Field(default=25, ge=1, description="Checkpoint every N iterations.")
+    max_minutes: float | None = Field(
+        default=None, gt=0, description="Stop after the chunk that passes this wall time."
+    )
+
+
+def runner_config(config: PPOSettings) -> dict[str, Any]:
+    """rsl-rl's train config."""
+    hidden = list(config.hidden)
+    return {
+        "num_steps_per_env": config.steps_per_env,
+        "save_interval": 10**9,
+        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+        "logger": "tensorboard",
+        "algorithm": {
+            "class_name": "PPO",
+            "learning_rate": config.learning_rate,
+            "schedule": "adaptive",
+            "desired_kl": 0.01,
+            "num_learning_epochs": config.epochs,
+            "num_mini_batches": config.mini_batches,
+            "clip_param": 0.2,
+            "gamma": config.gamma,
+            "lam": config.lam,
+            "entropy_coef": config.entropy_coef,
+            "value_loss_coef": 1.0,
+            "max_grad_norm": 1.0,
+        },
+        "actor": {
+            "class_name": "MLPModel",
+            "hidden_dims": hidden,
+            "activation": "elu",
+            "obs_normalization": True,
+            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": config.init_std},
+        },
+        "critic": {
+            "class_name": "MLPModel",
+            "hidden_dims": hidden,
+            "activation": "elu",
+            "obs_normalization": True,
+        },
+    }
+
+
+def _runner_class() -> type:
+    from rsl_rl.runners import OnPolicyRunner
+
+    class GlooRunner(OnPolicyRunner):
+        """OnPolicyRunner whose multi-process setup also works on CPUs (gloo)."""
+
+        def _configure_multi_gpu(self) -> None:
+            world = int(os.getenv("WORLD_SIZE", "1"))
+            if world == 1 or str(self.device).startswith("cuda"):
+                super()._configure_multi_gpu()
+                return
+            self.gpu_world_size = world
+            self.is_distributed = True
+            self.gpu_local_rank = int(os.getenv("LOCAL_RANK", "0"))
+            self.gpu_global_rank = int(os.getenv("RANK", "0"))
+            self.cfg["multi_gpu"] = {
+                "global_rank": self.gpu_global_rank,
+                "local_rank": self.gpu_local_rank,
+                "world_size": world,
+            }
+            if not torch.distributed.is_initialized():
+                torch.distributed.init_process_group(
+                    backend="gloo", rank=self.gpu_global_rank, world_size=world
+                )
+
+    return GlooRunner
+
+
+def make_runner(env: LocomotionEnv, config: PPOSettings, run_dir: Path | None, device: str) -> Any:
+    """The runner (rsl-rl prints go to the run folder's log)."""
+    log_dir = str(run_dir / TENSORBOARD_DIR) if run_dir is not None else None
+    return _runner_class()(env, runner_config(config), log_dir=log_dir, device=device)
+
+
+def train_policy(
+    env: LocomotionEnv,
+    config: PPOSettings,
+    *,
+    seed: int,
+    run_dir: Path,
+    resume: bool,
+    device: str = "cpu",
+    on_chunk: ChunkCallback | None = None,
+) -> tuple[Any, list[dict[str, float]], int]:
+    """Train; returns the runner, one record per chunk, and the iteration resumed from."""
+    torch.manual_seed(seed)
+    log = (run_dir / LOG_FILE).open("a", encoding="utf-8")
+    with contextlib.redirect_stdout(log):
+        runner = make_runner(env, config, run_dir, device)
+        done, history = 0, []
+        path = run_dir / CHECKPOINT
+        if resume and path.is_file():
+            infos = runner.load(str(path), map_location=device)
+            done, history = int(infos["iterations"]), list(infos["history"])
+        resumed_from = done
+        began_all = time.perf_counter() - (history[-1]["wall_s"] if history else 0.0)
+        while done < config.max_iterations:
+            if config.max_minutes and time.perf_counter() - began_all > 60 * config.max_minutes:
+                break
+            n = min(config.checkpoint_every, config.max_iterations - done)
+            began = time.perf_counter()
+            runner.current_learning_iteration = done
+            env.pop_log()
+            runner.learn(n)
+            done += n
+            record = _record(runner, env, done, n, time.perf_counter() - began)
+            record["wall_s"] = time.perf_counter() - began_all
+            history.append(record)
+            if getattr(runner, "gpu_global_rank", 0) == 0:
+                runner.save(str(path), infos={"iterations": done, "history": history})
+            if on_chunk is not None:
+                on_chunk(done, record)
+    log.close()
+    return runner, history, resumed_from
+
+
+def _record(runner: Any, env: LocomotionEnv, done: int, n: int, seconds: float) -> dict[str, float]:
+    logger = runner.logger
+    lengths = list(logger.lenbuffer)
+    rewards = list(logger.rewbuffer)
+    steps = n * env.num_envs * runner.cfg["num_steps_per_env"]
+    record = {
+        "iteration": float(done),
+        "env_steps": float(done * env.num_envs * runner.cfg["num_steps_per_env"]),
+        "episode_length_s": (sum(lengths) / len(lengths)) * env.dt if lengths else float("nan"),
+        "episode_reward": sum(rewards) / len(rewards) if rewards else float("nan"),
+        "steps_per_s": steps / seconds,
+        "action_std": float(runner.alg.get_policy().output_std.detach().mean()),
+    }
+    record.update({k.strip("/").replace("/", "."): v for k, v in env.pop_log().items()})
+    return record
