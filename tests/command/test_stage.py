@@ -17,12 +17,8 @@ TINY = {
 
 
 @pytest.fixture(scope="module")
-def command(prior_store: tuple[ArtifactStore, Artifact]) -> Artifact:
-    store, prior = prior_store
-    config = preset_config("quick", "backprop", "unitree_g1", **TINY)
-    art, reused = run_fit_command(prior.ref, config, store, seed=0)
-    assert not reused
-    return art
+def command(command_store: tuple[ArtifactStore, Artifact]) -> Artifact:
+    return command_store[1]
 
 
 def test_artifact_records_prior_config_and_figures(

@@ -136,7 +136,7 @@ class LocomotionEnv(VecEnv):
         xmat = torch.from_numpy(b.xmat()[:, self.key_bodies]).float().view(self.num_envs, -1, 3, 3)
         self.keypoints = xpos + torch.einsum("bkij,kj->bki", xmat, self.key_local)
         self.torques = torch.from_numpy(np.array(b.actuator_force(), dtype=np.float32))
-        sensors = torch.from_numpy(b.sensordata()).float()
+        sensors = torch.from_numpy(np.array(b.sensordata(), dtype=np.float32))
         s = self.scene.sensors
         self.contact = sensors[:, list(s.foot_found)] > 0
         self.foot_force = torch.stack(

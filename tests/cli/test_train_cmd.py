@@ -1,0 +1,76 @@
+"""``gmpctl train``: a tiny run end to end, bad input, and data-parallel training (gloo)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gmpctl.core.store import Artifact, ArtifactStore
+from helpers import gmpctl, one_json
+
+TINY = ("--max-iterations", "2", "--num-envs", "8", "--threads", "1")
+
+
+@pytest.fixture(scope="module")
+def store(command_store: tuple[ArtifactStore, Artifact]) -> Path:
+    return command_store[0].root
+
+
+def test_train_writes_a_policy_artifact(store: Path) -> None:
+    res = gmpctl("train", *TINY, "--json", store=store)
+    assert res.returncode == 0, res.stderr
+    body = one_json(res.stdout)
+    assert body["ok"] and body["guidance"] == "gmp" and body["iterations"] == 2
+    art = ArtifactStore(store).resolve(body["ref"], "policy")
+    files = {f.path for f in art.manifest.files}
+    assert {"model.pt", "policy.pt", "policy.onnx", "policy.json"} <= files
+    assert art.manifest.inputs[0].kind == "command"
+    meta = json.loads(art.file("policy.json").read_text())
+    assert meta["reference_command_artifact"] == art.manifest.inputs[0].id
+    again = one_json(gmpctl("train", *TINY, "--json", store=store).stdout)
+    assert again["reused"] is True
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [(("--guidance", "ppo"), "--guidance"), (("--anchor", "never"), "--anchor")],
+)
+def test_bad_options_exit_2(store: Path, args: tuple[str, ...], match: str) -> None:
+    res = gmpctl("train", *args, "--json", store=store)
+    assert res.returncode == 2 and match in one_json(res.stdout)["error"]
+
+
+def test_no_command_artifact_is_a_clear_error(tmp_path: Path) -> None:
+    res = gmpctl("train", "--json", store=tmp_path / "empty")
+    assert res.returncode == 2 and "no command artifact" in one_json(res.stdout)["error"]
+
+
+def test_torchrun_trains_data_parallel_on_two_cpu_processes(store: Path) -> None:
+    env = {**os.environ, "GMPCTL_STORE": str(store), "OMP_NUM_THREADS": "1"}
+    cmd = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--nproc-per-node",
+        "2",
+        "--master-port",
+        "29517",
+        "-m",
+        "gmpctl",
+        "train",
+        "--guidance",
+        "none",
+        *TINY,
+        "--name",
+        "ddp",
+        "--json",
+    ]
+    res = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    art = ArtifactStore(store).resolve("policy:ddp", "policy")
+    assert art.manifest.metrics["world_size"] == 2

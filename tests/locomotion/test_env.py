@@ -1,0 +1,115 @@
+"""The locomotion environment: layout, PD control, rewards, terminations, reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from gmpctl.core.robot_profile import load_robot_profile
+from gmpctl.core.store import Artifact, ArtifactStore
+from gmpctl.locomotion.config import Randomization, TaskConfig
+from gmpctl.locomotion.env import LocomotionEnv
+from gmpctl.locomotion.reference import reference_from_artifact
+from gmpctl.locomotion.scene import Scene, build_scene
+
+PROFILE = load_robot_profile("unitree_g1")
+QUIET = Randomization(push_velocity=0.0, obs_noise=0.0)
+
+
+@pytest.fixture(scope="module")
+def scene() -> Scene:
+    return build_scene(PROFILE)
+
+
+def make(scene: Scene, n: int = 4, reference: object = None, **task: object) -> LocomotionEnv:
+    config = TaskConfig(
+        guidance="gmp" if reference is not None else "none", randomization=QUIET, **task
+    )
+    return LocomotionEnv(
+        PROFILE, config, num_envs=n, seed=0, reference=reference, scene=scene, nthread=1
+    )
+
+
+def test_observation_layout_matches_the_tensors(scene: Scene) -> None:
+    env = make(scene)
+    obs = env.get_observations()
+    assert obs["policy"].shape[1] == sum(s for _, s in env.obs_layout.policy)
+    assert obs["critic"].shape[1] == sum(s for _, s in env.obs_layout.critic)
+    assert env.num_actions == 21 and env.dt == pytest.approx(0.02)
+
+
+def test_pd_servos_apply_the_profile_gains(scene: Scene) -> None:
+    env = make(scene, 2)
+    target = np.tile(env.init_qpos[env.q_adr] + 0.1, (2, 1))
+    env.backend.set_ctrl(target)
+    env.backend.step(1)
+    qpos, qvel = env.backend.qpos(), env.backend.qvel()
+    kp = np.array([PROFILE.gains(n).kp for n in env.idx.joint_names])
+    kd = np.array([PROFILE.gains(n).kd for n in env.idx.joint_names])
+    limit = np.array([PROFILE.gains(n).torque_limit for n in env.idx.joint_names])
+    # the force of the last substep was computed from the state before it: check its sign
+    # and bounds, and the formula at the new state after a forward pass
+    env.backend.batch.forward()
+    scale = env.gain_scale.numpy()[:, None].astype(np.float64)  # domain randomisation
+    assert (scale != 1.0).all()
+    pd = scale * (kp * (target - qpos[:, env.q_adr]) - kd * qvel[:, env.v_adr])
+    expected = np.clip(pd, -limit, limit)
+    np.testing.assert_allclose(env.backend.actuator_force(), expected, rtol=1e-6, atol=1e-6)
+
+
+def test_velocity_tracking_reward_peaks_at_the_command(scene: Scene) -> None:
+    env = make(scene, 2)
+    env.command[:] = torch.tensor([1.0, 0.0, 0.0])
+    qpos = np.tile(env.init_qpos, (2, 1))
+    qvel = np.zeros((2, scene.model.nv))
+    qvel[0, env.bv] = 1.0  # heading 0: world x is forward
+    env.backend.reset(np.arange(2), qpos, qvel)
+    env._read()
+    terms = env.rewards()
+    assert terms["lin_vel_tracking"][0] == pytest.approx(3.0, abs=1e-4)
+    assert terms["lin_vel_tracking"][1] == pytest.approx(3.0 * np.exp(-4.0), rel=1e-3)
+
+
+def test_falls_terminate_and_time_outs_do_not(scene: Scene) -> None:
+    env = make(scene, 2, episode_s=0.06)
+    qpos = np.tile(env.init_qpos, (1, 1))
+    qpos[0, env.bq + 2] = 0.2  # base on the floor
+    env.backend.reset(np.array([0]), qpos, np.zeros((1, scene.model.nv)))
+    env._read()
+    _, reward, done, extras = env.step(torch.zeros(2, 21))
+    assert done.tolist() == [True, False] and not extras["time_outs"][0]
+    assert reward[0] < -3.0  # -200 termination per second, times the 0.02 s step
+    dones = [env.step(torch.zeros(2, 21)) for _ in range(2)]
+    assert dones[-1][2][1] and dones[-1][3]["time_outs"][1]
+
+
+def test_seeded_runs_repeat_at_any_thread_count(scene: Scene) -> None:
+    gen = torch.Generator().manual_seed(0)
+    actions = [torch.randn(3, 21, generator=gen) * 0.2 for _ in range(10)]
+
+    def run(threads: int) -> torch.Tensor:
+        env = LocomotionEnv(
+            PROFILE, TaskConfig(guidance="none"), num_envs=3, seed=5, scene=scene, nthread=threads
+        )
+        return torch.stack([env.step(a)[1] for a in actions])
+
+    torch.testing.assert_close(run(1), run(2), rtol=0, atol=0)
+
+
+def test_gmp_reference_steps_in_lockstep_and_is_observed(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+    ref = reference_from_artifact(store, command, 3)
+    env = make(scene, 3, reference=ref)
+    assert env.obs_layout.policy[-1] == ("reference_next", ref.layout.dim)
+    before = ref.state.clone()
+    obs, _, _, _ = env.step(torch.zeros(3, 21))
+    assert not torch.allclose(ref.state, before)
+    torch.testing.assert_close(obs["policy"][:, -ref.layout.dim :], ref.state)
+    terms = env.rewards()
+    assert {"joint_pos", "keypoint_pos"} <= set(terms)
+    assert ((terms["joint_pos"] > 0) & (terms["joint_pos"] <= 1.0)).all()
+    ablated = make(scene, 3, reference=reference_from_artifact(store, command, 3), r_dof=False)
+    assert "joint_pos" not in ablated.rewards()

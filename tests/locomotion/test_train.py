@@ -1,0 +1,76 @@
+"""PPO training of the policy: seeded, exactly resumable, exported networks equal the actor."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+from gmpctl.core.robot_profile import load_robot_profile
+from gmpctl.locomotion.config import Randomization, TaskConfig
+from gmpctl.locomotion.env import LocomotionEnv
+from gmpctl.locomotion.export import export_policy
+from gmpctl.locomotion.scene import Scene, build_scene
+from gmpctl.locomotion.train import PPOSettings, train_policy
+
+PROFILE = load_robot_profile("unitree_g1")
+TINY = PPOSettings(
+    num_envs=8, steps_per_env=6, max_iterations=4, checkpoint_every=2, hidden=(32, 32)
+)
+
+
+@pytest.fixture(scope="module")
+def scene() -> Scene:
+    return build_scene(PROFILE)
+
+
+def env(scene: Scene) -> LocomotionEnv:
+    task = TaskConfig(guidance="none", randomization=Randomization(obs_noise=0.0))
+    return LocomotionEnv(PROFILE, task, num_envs=8, seed=0, scene=scene, nthread=1)
+
+
+def weights(runner: object) -> torch.Tensor:
+    actor = runner.alg.get_policy()  # type: ignore[attr-defined]
+    return torch.cat([p.detach().flatten() for p in actor.parameters()])
+
+
+def test_training_is_seeded_and_resume_continues(scene: Scene, tmp_path: Path) -> None:
+    def run(folder: str, iterations: int, resume: bool = False) -> tuple[object, list]:
+        d = tmp_path / folder
+        d.mkdir(exist_ok=True)
+        cfg = TINY.model_copy(update={"max_iterations": iterations})
+        runner, hist, _ = train_policy(env(scene), cfg, seed=0, run_dir=d, resume=resume)
+        return runner, hist
+
+    a, hist = run("a", 4)
+    b, _ = run("b", 4)
+    torch.testing.assert_close(weights(a), weights(b))
+    assert [h["iteration"] for h in hist] == [2.0, 4.0]
+    assert {"episode_length_s", "reward.lin_vel_tracking", "steps_per_s"} <= set(hist[-1])
+    run("c", 2)
+    resumed, hist_c = run("c", 4, resume=True)
+    assert [h["iteration"] for h in hist_c] == [2.0, 4.0]  # continued, not restarted
+    assert resumed.current_learning_iteration >= 2  # type: ignore[attr-defined]
+
+
+def test_exports_reproduce_the_actor(scene: Scene, tmp_path: Path) -> None:
+    import onnx
+
+    e = env(scene)
+    runner, _, _ = train_policy(
+        e, TINY.model_copy(update={"max_iterations": 1}), seed=0, run_dir=tmp_path, resume=False
+    )
+    out = tmp_path / "export"
+    out.mkdir()
+    export_policy(runner, e, lambda name: out / name, None)
+    obs = e.get_observations()
+    expected = runner.alg.get_policy()(obs)
+    jit = torch.jit.load(str(out / "policy.pt"))
+    torch.testing.assert_close(jit(obs["policy"]), expected, rtol=1e-5, atol=1e-5)
+    onnx.checker.check_model(onnx.load(str(out / "policy.onnx")))
+    meta = json.loads((out / "policy.json").read_text())
+    assert meta["joint_names"] == list(e.idx.joint_names) and meta["control_rate_hz"] == 50.0
+    assert sum(s for _, s in meta["observation_layout"]["policy"]) == obs["policy"].shape[1]
+    assert meta["pd_gains"]["left_knee_joint"]["kp"] == PROFILE.gains("left_knee_joint").kp
