@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from gmpctl.cli.options import DEFAULT_STORE_PATH, DeviceOpt, JsonOpt, SeedOpt, StoreOpt
 from gmpctl.cli.output import Output
 from gmpctl.core.device import check_device_spec
-from gmpctl.core.errors import InputError, NotImplementedYet
+from gmpctl.core.errors import InputError
 
 if TYPE_CHECKING:
     from gmpctl.core.motion import Motion
@@ -70,12 +71,12 @@ def play(
 
     out = Output(as_json)
     check_device_spec(device)
+    if video is not None:  # before anything imports mujoco (a policy rollout does)
+        os.environ.setdefault("MUJOCO_GL", "egl")
     art = ArtifactStore(store).resolve(ref)
-    if art.manifest.kind == "policy":
-        raise NotImplementedYet(f"gmpctl play {art.manifest.kind}: not implemented yet")
-    if (command or schedule) and art.manifest.kind != "command":
+    if (command or schedule) and art.manifest.kind not in ("command", "policy"):
         raise InputError(
-            f"{art.ref}: --command/--schedule need a command artifact; this is a "
+            f"{art.ref}: --command/--schedule need a command or policy artifact; this is a "
             f"{art.manifest.kind} artifact"
         )
     if command and schedule:
@@ -84,7 +85,15 @@ def play(
         raise InputError("gmpctl play: nothing to write; give --video FILE.mp4 and/or --mcap FILE")
     from gmpctl.core.motion_artifact import clip_files
 
-    if art.manifest.kind == "command":
+    markers = None
+    if art.manifest.kind == "policy":
+        from gmpctl.locomotion.rollout import record_rollout, reference_markers
+
+        cmd = _command_frames(command, schedule, seconds)
+        rollout, rec = record_rollout(ArtifactStore(store), art, cmd, seed=seed)
+        name, motion, markers, seconds = "rollout", rec.motion, reference_markers(rec), None
+        out.note(f"rollout artifact {rollout.ref} ({'fell' if rec.fell else 'stayed up'})")
+    elif art.manifest.kind == "command":
         from gmpctl.core.device import resolve_device
 
         name = "commanded"
@@ -113,8 +122,11 @@ def play(
         "clip": name,
         "frames": motion.n_frames,
     }
-    if motion.command is not None and art.manifest.kind == "command":
+    if motion.command is not None and art.manifest.kind in ("command", "policy"):
         result["achieved_velocity"] = _achieved(motion)
+    if art.manifest.kind == "policy":
+        result["rollout"] = rollout.ref
+        result["fell"] = rec.fell
     if mcap is not None:
         write_motion(mcap, motion)
         result["mcap"] = str(mcap)
@@ -123,7 +135,7 @@ def play(
 
         profile = load_robot_profile(motion.metadata.get("profile", "unitree_g1"))
         out.note(f"rendering {motion.n_frames} frames of {name} to {video}")
-        write_video(motion, profile, video, width=width, height=height)
+        write_video(motion, profile, video, width=width, height=height, markers=markers)
         result["video"] = str(video)
     out.result(
         result,
@@ -144,8 +156,19 @@ def _commanded(
     device: str,
 ) -> Motion:
     """The reference motion a command artifact generates for --command or --schedule."""
-    from gmpctl.command.commands import parse_command, parse_schedule, schedule_frames
     from gmpctl.command.evaluable import commanded_motions
+
+    cmd = _command_frames(command, schedule, seconds)
+    motions = commanded_motions(store, art, cmd, n=1, seed=seed, device=device)
+    if not motions:
+        raise InputError(f"the generated motion is not finite (seed {seed})")
+    return motions[0]
+
+
+def _command_frames(command: str | None, schedule: str | None, seconds: float | None) -> Any:
+    """``(T, 3)`` commands at 50 fps of --command (held) or --schedule."""
+    from gmpctl.command.commands import parse_command, parse_schedule, schedule_frames
+    from gmpctl.core.conventions import DEFAULT_FPS as fps
 
     items = parse_schedule(schedule) if schedule else [(0.0, parse_command(command or "1.0"))]
     total = seconds if seconds is not None else max(12.0, items[-1][0] + 4.0)
@@ -154,13 +177,7 @@ def _commanded(
             f"--seconds {total:g}: the schedule's last command starts at {items[-1][0]:g} s; "
             "expected a longer duration"
         )
-    from gmpctl.core.conventions import DEFAULT_FPS as fps
-
-    cmd = schedule_frames(items, max(2, round(total * fps)), fps).double().numpy()
-    motions = commanded_motions(store, art, cmd, n=1, seed=seed, device=device)
-    if not motions:
-        raise InputError(f"the generated motion is not finite (seed {seed})")
-    return motions[0]
+    return schedule_frames(items, max(2, round(total * fps)), fps).double().numpy()
 
 
 def _achieved(motion: Motion) -> dict[str, float]:

@@ -6,6 +6,8 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 from gmpctl.core.errors import InputError
 from gmpctl.core.motion import Motion
 from gmpctl.core.robot_profile import RobotProfile
@@ -23,10 +25,13 @@ def write_video(
     azimuth: float = 120.0,
     distance: float = 3.2,
     on_frame: Callable[[int], None] | None = None,
+    markers: np.ndarray | None = None,
 ) -> int:
     """Replay ``motion`` (base pose + joints; locked joints at their profile values) to mp4.
 
-    The camera follows the base at a fixed azimuth. Returns the number of frames written.
+    The camera follows the base at a fixed azimuth; ``markers (T, M, 3)`` (world, m) are
+    drawn as green dots (a policy's reference keypoints). Returns the number of frames
+    written.
     The file is written next to ``path`` and renamed into place when complete.
     """
     import imageio.v2 as imageio
@@ -55,6 +60,8 @@ def write_video(
                 mujoco.mj_kinematics(model, data)
                 camera.lookat[:] = [motion.base_pos[f][0], motion.base_pos[f][1], 0.6]
                 renderer.update_scene(data, camera)
+                if markers is not None:
+                    _draw_markers(renderer.scene, markers[f])
                 writer.append_data(renderer.render())
                 if on_frame:
                     on_frame(f)
@@ -65,3 +72,23 @@ def write_video(
     writer.close()
     os.replace(part, path)
     return motion.n_frames
+
+
+def _draw_markers(scene: object, points: np.ndarray) -> None:
+    """Green spheres at ``points (M, 3)`` added to a MuJoCo scene."""
+    import mujoco
+
+    eye = np.eye(3).flatten()
+    for p in points:
+        if scene.ngeom >= scene.maxgeom:  # type: ignore[attr-defined]
+            return
+        geom = scene.geoms[scene.ngeom]  # type: ignore[attr-defined]
+        mujoco.mjv_initGeom(
+            geom,
+            mujoco.mjtGeom.mjGEOM_SPHERE,
+            np.array([0.03, 0, 0]),
+            p,
+            eye,
+            np.array([0.1, 0.9, 0.2, 1.0], dtype=np.float32),
+        )
+        scene.ngeom += 1  # type: ignore[attr-defined]

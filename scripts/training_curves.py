@@ -1,0 +1,69 @@
+"""Plot the training histories of policy artifacts side by side (the README's figure).
+
+    python scripts/training_curves.py --store artifacts policy:unitree_g1-gmp policy:unitree_g1-none
+
+Writes docs/images/train_curves.png: mean episode length (s) and the linear-velocity
+tracking reward per policy step against environment steps, one line per policy, and
+prints, per policy, the first and last checkpoint's figures and the environment steps at
+which the mean episode length first reached 5, 10 and 15 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+from gmpctl.core.store import ArtifactStore
+
+OUT = Path(__file__).resolve().parents[1] / "docs" / "images" / "train_curves.png"
+KEYS = ("episode_length_s", "reward.lin_vel_tracking", "tracking.lin_vel_error")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("refs", nargs="+")
+    parser.add_argument("--store", default="artifacts")
+    parser.add_argument("--out", type=Path, default=OUT)
+    args = parser.parse_args()
+    store = ArtifactStore(args.store)
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    titles = ("mean episode length (s)", "lin. velocity tracking reward / step",
+              "lin. velocity error (m/s)")
+    for ref in args.refs:
+        art = store.resolve(ref, "policy")
+        hist = art.manifest.metrics["history"]
+        steps = [h["env_steps"] / 1e6 for h in hist]
+        label = f"{art.manifest.metrics['guidance']} ({art.ref})"
+        for ax, key in zip(axes, KEYS, strict=True):
+            ax.plot(steps, [h.get(key, float("nan")) for h in hist], label=label)
+        reached = {
+            f"{s} s": next((h["env_steps"] for h in hist if h["episode_length_s"] >= s), None)
+            for s in (5, 10, 15)
+        }
+        first, last = hist[0], hist[-1]
+        print(json.dumps({
+            "ref": art.ref, "guidance": art.manifest.metrics["guidance"],
+            "iterations": art.manifest.metrics["iterations"], "env_steps": last["env_steps"],
+            "wall_minutes": round(last["wall_s"] / 60, 1),
+            "first": {k: first.get(k) for k in KEYS}, "last": {k: last.get(k) for k in KEYS},
+            "env_steps_when_episode_length_reached": reached,
+        }))
+    for ax, title in zip(axes, titles, strict=True):
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("environment steps (millions)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.out, dpi=100)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,51 @@
+"""Makes ``policy`` artifacts evaluable: ``gmpctl eval policy:<ref>`` rolls the policy out
+in MuJoCo under the paper's protocol (12 s at 0.5, 1.0 and 1.5 m/s forward,
+:data:`EVAL_ROLLOUTS` environments each, no randomisation) and scores the rollouts, with
+their commands, against the motion at the root of the policy's lineage."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gmpctl.core.errors import InputError
+from gmpctl.core.store import Artifact, ArtifactStore
+from gmpctl.evaluate.evaluable import (
+    EvalOptions,
+    EvaluableMotion,
+    lineage_motion,
+    register_evaluable,
+    select_names,
+)
+from gmpctl.evaluate.metrics import PAPER_EPISODE_SECONDS, PAPER_SPEEDS
+
+#: Rollouts per commanded speed.
+EVAL_ROLLOUTS = 4
+
+
+def policy_motion(store: ArtifactStore, art: Artifact, options: EvalOptions) -> EvaluableMotion:
+    """The evaluable hook of kind ``policy``."""
+    from gmpctl.core.conventions import DEFAULT_FPS
+    from gmpctl.evaluate.metrics import paper_commands
+    from gmpctl.locomotion.rollout import roll_out
+
+    per_speed = paper_commands(DEFAULT_FPS, PAPER_SPEEDS, PAPER_EPISODE_SECONDS)
+    commands = np.stack([c for c in per_speed.values() for _ in range(EVAL_ROLLOUTS)])
+    recordings = roll_out(store, art, commands, seed=options.seed)
+    if not recordings:
+        raise InputError(f"{art.ref}: every rollout fell within 0.2 s; nothing to evaluate")
+    names = [
+        f"v{r.motion.command[0, 0]:g}_rollout{i}" if r.motion.command is not None else f"r{i}"
+        for i, r in enumerate(recordings)
+    ]
+    keep = set(select_names(names, options.clips, art.ref))
+    pairs = [(n, r.motion) for n, r in zip(names, recordings, strict=True) if n in keep]
+    falls = sum(r.fell for r in recordings)
+    return EvaluableMotion(
+        motions=[m for _, m in pairs],
+        names=[n for n, _ in pairs],
+        reference=lineage_motion(store, art),
+        label=f"{art.ref} ({len(pairs)} rollout(s), {falls} fell)",
+    )
+
+
+register_evaluable("policy", policy_motion)
