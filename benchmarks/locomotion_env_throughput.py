@@ -8,8 +8,13 @@ For each environment count, times (median of ``--repeats``) ``--steps`` policy s
 command artifact ``REF``, default the store's newest: observations, all reward terms,
 terminations, resets, command changes, pushes and the lockstep prior + encoder) and the
 same number of ``decimation``-substep calls of the bare ``mujoco.batch.Batch`` of the same
-model, number of simulations and threads. Prints one JSON line per count with both rates
-in policy steps per second (summed over environments) and their ratio.
+model, number of simulations and threads, driven by the same PD targets (so its robots
+stay awake: robots at rest would be put to sleep by MuJoCo and cost almost nothing). Prints one JSON line per count with both rates
+in policy steps per second (summed over environments), their ratio, and
+``physics_fraction``: the share of the environment's own step time spent inside its
+physics call. The two differ because the bare batch's robots are never reset: they fall and
+lie on the floor, a different contact load from the environment's standing, falling and
+reset robots; ``physics_fraction`` compares the same simulations.
 """
 
 from __future__ import annotations
@@ -70,15 +75,18 @@ def main() -> None:
         acts = [torch.randn(n, env.num_actions, generator=gen) * 0.3 for _ in range(args.steps)]
         raw = MujocoBatchBackend(scene.model, n, threads)
         raw.reset(np.arange(n), np.tile(env.init_qpos, (n, 1)), np.zeros((n, scene.model.nv)))
-        ctrl = np.tile(env.init_qpos[env.q_adr], (n, 1))
-        env_times, raw_times = [], []
+        default = env.init_qpos[env.q_adr]
+        ctrls = [default + env.action_scale * a.double().numpy() for a in acts]
+        env_times, raw_times, fractions = [], [], []
         for _ in range(args.repeats):
+            env.physics_seconds = 0.0
             began = time.perf_counter()
             for a in acts:
                 env.step(a)
             env_times.append(time.perf_counter() - began)
+            fractions.append(env.physics_seconds / env_times[-1])
             began = time.perf_counter()
-            for _ in range(args.steps):
+            for ctrl in ctrls:
                 raw.set_ctrl(ctrl)
                 raw.step(env.decimation)
             raw_times.append(time.perf_counter() - began)
@@ -96,6 +104,7 @@ def main() -> None:
                     "raw_policy_steps_per_s": round(raw_rate),
                     "raw_substeps_per_s": round(raw_rate * env.decimation),
                     "ratio": round(env_rate / raw_rate, 3),
+                    "physics_fraction": round(statistics.median(fractions), 3),
                     "command": art.ref if art is not None else None,
                 }
             ),

@@ -74,3 +74,35 @@ def test_torchrun_trains_data_parallel_on_two_cpu_processes(store: Path) -> None
     assert res.returncode == 0, res.stderr[-2000:]
     art = ArtifactStore(store).resolve("policy:ddp", "policy")
     assert art.manifest.metrics["world_size"] == 2
+
+
+def test_play_and_eval_a_policy(store: Path, tmp_path: Path) -> None:
+    from gmpctl.core.motionlog import read_motion
+
+    assert gmpctl("train", *TINY, "--json", store=store).returncode == 0
+    out = tmp_path / "roll.mcap"
+    res = gmpctl(
+        "play",
+        "policy:unitree_g1-gmp",
+        "--command",
+        "0.5",
+        "--seconds",
+        "1",
+        "--mcap",
+        str(out),
+        "--json",
+        store=store,
+    )
+    assert res.returncode == 0, res.stderr
+    body = one_json(res.stdout)
+    assert body["rollout"].startswith("rollout:unitree_g1-gmp-play")
+    motion = read_motion(out)
+    assert motion.command is not None and (motion.command[:, 0] == 0.5).all()
+    rollout = ArtifactStore(store).resolve(body["rollout"], "rollout")
+    assert {"clips/rollout.mcap", "clips/reference.mcap", "extras/rollout.json"} <= {
+        f.path for f in rollout.manifest.files
+    }
+    res = gmpctl("eval", "policy:unitree_g1-gmp", "--metrics", "fid,melv", "--json", store=store)
+    assert res.returncode == 0, res.stderr
+    figures = one_json(res.stdout)["figures"]
+    assert figures["JFID"] > 0 and figures["MELV"] is not None

@@ -26,6 +26,7 @@ or a ``contacts.terminate`` body touching the floor; time-outs are reported as s
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -114,6 +115,8 @@ class LocomotionEnv(VecEnv):
         self.prev_keypoints = z(n, len(idx.keypoint_names), 3)
         self.ref_next = z(n, self.reference.layout.dim) if self.reference else z(n, 0)
         self.log_sums: dict[str, tuple[float, int]] = {}
+        self.physics_seconds = 0.0
+        """Wall time spent inside ``backend.step`` (the throughput benchmark reads it)."""
         self._read()
         self.reset_envs(torch.arange(n))
         self.obs_layout = self._obs_layout()
@@ -387,7 +390,9 @@ class LocomotionEnv(VecEnv):
         self.last_dof_vel = self.dof_vel
         target = self.q_default + self.action_scale * self.actions
         self.backend.set_ctrl(target.double().numpy())
+        began = time.perf_counter()
         self.backend.step(self.decimation)
+        self.physics_seconds += time.perf_counter() - began
         self._read()
         self.air_time += self.dt
         terms = self.rewards()
