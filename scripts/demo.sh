@@ -31,6 +31,9 @@ gmpctl fit-command prior:unitree_g1 --preset quick
 echo "== the paper's protocol on generated reference motion (12 s at 0.5, 1.0, 1.5 m/s)"
 gmpctl eval command:unitree_g1 --exclude-reference-clip '*FW*'
 
+echo "== a short PPO run of the locomotion policy with GMP guidance (learning takes hours: see README)"
+gmpctl train command:unitree_g1 --guidance gmp --num-envs 64 --max-iterations 20
+
 echo "== replay a retarget as video and MCAP (out/)"
 mkdir -p out
 gmpctl play motion:unitree_g1 --clip cmu_daz_07_03 --video out/cmu_daz_07_03.mp4 \
@@ -38,4 +41,5 @@ gmpctl play motion:unitree_g1 --clip cmu_daz_07_03 --video out/cmu_daz_07_03.mp4
 gmpctl play prior:unitree_g1 --frames 500 --video out/prior_rollout.mp4
 gmpctl play command:unitree_g1 --schedule '0:0,0,0; 2:1.0,0,0; 6:1.0,0,0.3; 9:0,0,0' \
   --seconds 11 --video out/command_schedule.mp4 --mcap out/command_schedule.mcap
+gmpctl play policy:unitree_g1-gmp --command 0.5 --seconds 3 --video out/policy_rollout.mp4
 echo "demo done: artifacts in $STORE, videos in out/"
