@@ -9,8 +9,9 @@ command artifact ``REF``, default the store's newest: observations, all reward t
 terminations, resets, command changes, pushes and the lockstep prior + encoder) and the
 same number of ``decimation``-substep calls of the bare ``mujoco.batch.Batch`` of the same
 model, number of simulations and threads, driven by the same PD targets (so its robots
-stay awake: robots at rest would be put to sleep by MuJoCo and cost almost nothing). Prints one JSON line per count with both rates
-in policy steps per second (summed over environments), their ratio, and
+stay awake: robots at rest would be put to sleep by MuJoCo and cost almost nothing).
+Prints one JSON line per count with both rates in policy steps per second (summed over
+environments), their ratio, and
 ``physics_fraction``: the share of the environment's own step time spent inside its
 physics call. The two differ because the bare batch's robots are never reset: they fall and
 lie on the floor, a different contact load from the environment's standing, falling and

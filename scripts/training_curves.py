@@ -33,8 +33,11 @@ def main() -> None:
     args = parser.parse_args()
     store = ArtifactStore(args.store)
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
-    titles = ("mean episode length (s)", "lin. velocity tracking reward / step",
-              "lin. velocity error (m/s)")
+    titles = (
+        "mean episode length (s)",
+        "lin. velocity tracking reward / step",
+        "lin. velocity error (m/s)",
+    )
     for ref in args.refs:
         art = store.resolve(ref, "policy")
         hist = art.manifest.metrics["history"]
@@ -47,13 +50,20 @@ def main() -> None:
             for s in (5, 10, 15)
         }
         first, last = hist[0], hist[-1]
-        print(json.dumps({
-            "ref": art.ref, "guidance": art.manifest.metrics["guidance"],
-            "iterations": art.manifest.metrics["iterations"], "env_steps": last["env_steps"],
-            "wall_minutes": round(last["wall_s"] / 60, 1),
-            "first": {k: first.get(k) for k in KEYS}, "last": {k: last.get(k) for k in KEYS},
-            "env_steps_when_episode_length_reached": reached,
-        }))
+        print(
+            json.dumps(
+                {
+                    "ref": art.ref,
+                    "guidance": art.manifest.metrics["guidance"],
+                    "iterations": art.manifest.metrics["iterations"],
+                    "env_steps": last["env_steps"],
+                    "wall_minutes": round(last["wall_s"] / 60, 1),
+                    "first": {k: first.get(k) for k in KEYS},
+                    "last": {k: last.get(k) for k in KEYS},
+                    "env_steps_when_episode_length_reached": reached,
+                }
+            )
+        )
     for ax, title in zip(axes, titles, strict=True):
         ax.set_title(title, fontsize=9)
         ax.set_xlabel("environment steps (millions)")
