@@ -120,7 +120,9 @@ def test_command_option_needs_a_command_artifact(store: Path, tmp_path: Path) ->
         "--json",
         store=store,
     )
-    assert res.returncode == 2 and "need a command artifact" in one_json(res.stdout)["error"]
+    assert (
+        res.returncode == 2 and "need a command or policy artifact" in one_json(res.stdout)["error"]
+    )
 
 
 def test_eval_runs_the_paper_protocol_on_generated_motion(store: Path, command_ref: str) -> None:
