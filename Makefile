@@ -37,6 +37,8 @@ bench: $(STAMP)  ## benchmark scripts print their figures as JSON (a few minutes
 	$(BIN)/python benchmarks/motionlog_io.py
 	$(BIN)/python benchmarks/retarget_throughput.py
 	$(BIN)/python benchmarks/eval_metrics.py
+	$(BIN)/python benchmarks/locomotion_env_throughput.py --store artifacts \
+	  || echo "locomotion_env_throughput: needs a command artifact; run make demo first"
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
