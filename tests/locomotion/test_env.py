@@ -113,3 +113,12 @@ def test_gmp_reference_steps_in_lockstep_and_is_observed(
     assert ((terms["joint_pos"] > 0) & (terms["joint_pos"] <= 1.0)).all()
     ablated = make(scene, 3, reference=reference_from_artifact(store, command, 3), r_dof=False)
     assert "joint_pos" not in ablated.rewards()
+
+
+def test_randomization_off_keeps_the_nominal_model(scene: Scene) -> None:
+    config = TaskConfig(guidance="none", randomization=Randomization.off())
+    env = LocomotionEnv(PROFILE, config, num_envs=3, seed=0, scene=scene, nthread=1)
+    assert (env.friction == 1.0).all() and (env.gain_scale == 1.0).all()
+    assert (env.added_mass == 0.0).all()
+    a, b = env.get_observations()["policy"], env.get_observations()["policy"]
+    torch.testing.assert_close(a, b)  # no observation noise

@@ -54,6 +54,13 @@ def train(
             "resets; continuous: re-anchored every step.",
         ),
     ] = "reset",
+    no_randomization: Annotated[
+        bool,
+        typer.Option(
+            "--no-randomization",
+            help="No domain randomisation, pushes or observation noise (a first curriculum stage).",
+        ),
+    ] = False,
     threads: Annotated[
         int, typer.Option("--threads", min=0, help="Physics threads (0: every core).")
     ] = 0,
@@ -86,7 +93,7 @@ def train(
     from gmpctl.command.commands import CommandConfig
     from gmpctl.core.device import resolve_device
     from gmpctl.core.store import ArtifactStore
-    from gmpctl.locomotion.config import TaskConfig
+    from gmpctl.locomotion.config import Randomization, TaskConfig
     from gmpctl.locomotion.stage import TrainStageConfig, run_train
     from gmpctl.locomotion.train import PPOSettings
 
@@ -96,6 +103,7 @@ def train(
         r_keypos=not no_r_keypos,
         anchor=anchor,  # type: ignore[arg-type]
         commands=CommandConfig.from_profile("unitree_g1"),
+        randomization=Randomization.off() if no_randomization else Randomization(),
     )
     ppo = PPOSettings(num_envs=num_envs, max_iterations=max_iterations, max_minutes=max_minutes)
     config = TrainStageConfig(task=task, ppo=ppo, threads=threads)

@@ -32,6 +32,17 @@ class Randomization(_Model):
         default=1.0, ge=0, description="Scale of the observation noise (0: none)."
     )
 
+    @classmethod
+    def off(cls) -> Randomization:
+        """No randomisation: nominal friction, mass and gains, no pushes, no noise."""
+        return cls(
+            friction=(1.0, 1.0),
+            added_mass_kg=(0.0, 0.0),
+            gain_scale=(1.0, 1.0),
+            push_velocity=0.0,
+            obs_noise=0.0,
+        )
+
 
 class TaskConfig(_Model):
     """The environment: episodes, termination, guidance, commands, randomisation."""

@@ -43,14 +43,8 @@ def _eval_task(art: Artifact) -> tuple[Any, TaskConfig]:
 
     body = {k: v for k, v in art.manifest.config.items() if k != "seed"}
     config = TrainStageConfig.model_validate(body)
-    quiet = Randomization(
-        friction=(1.0, 1.0),
-        added_mass_kg=(0.0, 0.0),
-        gain_scale=(1.0, 1.0),
-        push_velocity=0.0,
-        obs_noise=0.0,
-    )
-    task = config.task.model_copy(update={"randomization": quiet, "episode_s": 1e6})
+    quiet = {"randomization": Randomization.off(), "episode_s": 1e6}
+    task = config.task.model_copy(update=quiet)
     return config, task
 
 
