@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from contextlib import nullcontext
 from typing import Annotated, Any
 
 import typer
@@ -18,6 +17,7 @@ from gmpctl.cli.options import (
     StoreOpt,
 )
 from gmpctl.cli.output import Output, artifact_result
+from gmpctl.cli.progress import progress
 from gmpctl.core.device import check_device_spec
 from gmpctl.core.errors import InputError
 from gmpctl.core.refs import REF_HELP
@@ -101,7 +101,7 @@ def fit_command(
     overrides: dict[str, Any] = {method: {"iterations": iterations}} if iterations else {}
     config = preset_config(preset, method, training_profile(arts, prior), **overrides)  # type: ignore[arg-type]
     total = (config.ppo if method == "ppo" else config.backprop).iterations
-    with _progress(out, total) as on_iteration:
+    with progress(out, "fit-command", total, _describe) as on_iteration:
         art, reused = run_fit_command(
             prior,
             config,
@@ -136,37 +136,6 @@ def fit_command(
     out.result(payload, human)
 
 
-def _progress(out: Output, total: int) -> Any:
-    """A context giving the per-checkpoint callback (a rich progress bar when interactive)."""
-    if not out.interactive:
-        return nullcontext(None)
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-
-    progress = Progress(
-        TextColumn("fit-command"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.description}"),
-        console=out.err,
-        transient=True,
-    )
-    return _ProgressCallback(progress, total)
-
-
-class _ProgressCallback:
-    def __init__(self, progress: Any, total: int) -> None:
-        self.progress, self.total, self.task = progress, total, None
-
-    def __enter__(self) -> Any:
-        self.progress.__enter__()
-        self.task = self.progress.add_task("", total=self.total)
-        return self.update
-
-    def __exit__(self, *exc: object) -> None:
-        self.progress.__exit__(*exc)
-
-    def update(self, done: int, record: dict[str, float]) -> None:
-        text = "  ".join(
-            f"{k} {v:.3g}" for k, v in record.items() if k not in ("iteration", "steps_per_s")
-        )
-        self.progress.update(self.task, completed=done, description=text)
+def _describe(record: dict[str, float]) -> str:
+    skip = ("iteration", "steps_per_s")
+    return "  ".join(f"{k} {v:.3g}" for k, v in record.items() if k not in skip)

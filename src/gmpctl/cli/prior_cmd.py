@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from contextlib import nullcontext
 from typing import Annotated, Any
 
 import typer
@@ -18,6 +17,7 @@ from gmpctl.cli.options import (
     StoreOpt,
 )
 from gmpctl.cli.output import Output, artifact_result
+from gmpctl.cli.progress import progress
 from gmpctl.core.device import check_device_spec
 from gmpctl.core.refs import REF_HELP
 
@@ -107,7 +107,7 @@ def fit_prior(
     train = preset_config(preset, **({"epochs": epochs} if epochs else {}))
     config = FitPriorConfig(preset=preset, train=train, holdout=tuple(holdout or ()))
     torch_device = resolve_device(device)
-    with _progress(out, train.epochs) as on_epoch:
+    with progress(out, "fit-prior", train.epochs, _describe, offset=1) as on_epoch:
         art, reused = run_fit_prior(
             inputs or [],
             config,
@@ -136,44 +136,8 @@ def fit_prior(
     out.result(payload, human)
 
 
-def _progress(out: Output, epochs: int) -> Any:
-    """A context giving the per-epoch callback (a rich progress bar when interactive)."""
-    if not out.interactive:
-        return nullcontext(None)
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-
-    return _ProgressCallback(
-        Progress(
-            TextColumn("fit-prior"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("{task.description}"),
-            console=out.err,
-            transient=True,
-        ),
-        epochs,
+def _describe(record: dict[str, float]) -> str:
+    return (
+        f"rec {record['reconstruction']:.4f}  KL {record['kl']:.3f}  "
+        f"p_ss {record['p_sample']:.2f}  lr {record['lr']:.1e}"
     )
-
-
-class _ProgressCallback:
-    """Enters a rich progress bar and updates it with each epoch's losses."""
-
-    def __init__(self, progress: Any, epochs: int) -> None:
-        self.progress = progress
-        self.epochs = epochs
-        self.task: Any = None
-
-    def __enter__(self) -> Any:
-        self.progress.__enter__()
-        self.task = self.progress.add_task("", total=self.epochs)
-        return self.update
-
-    def __exit__(self, *exc: object) -> None:
-        self.progress.__exit__(*exc)
-
-    def update(self, epoch: int, record: dict[str, float]) -> None:
-        text = (
-            f"rec {record['reconstruction']:.4f}  KL {record['kl']:.3f}  "
-            f"p_ss {record['p_sample']:.2f}  lr {record['lr']:.1e}"
-        )
-        self.progress.update(self.task, completed=epoch + 1, description=text)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-from contextlib import nullcontext
 from typing import Annotated, Any
 
 import typer
@@ -12,6 +11,7 @@ from rich.table import Table
 
 from gmpctl.cli.options import DEFAULT_STORE_PATH, DeviceOpt, ForceOpt, JsonOpt, SeedOpt, StoreOpt
 from gmpctl.cli.output import Output, artifact_result
+from gmpctl.cli.progress import progress
 from gmpctl.core.device import check_device_spec
 from gmpctl.core.errors import InputError
 from gmpctl.core.refs import REF_HELP
@@ -107,7 +107,7 @@ def train(
     )
     ppo = PPOSettings(num_envs=num_envs, max_iterations=max_iterations, max_minutes=max_minutes)
     config = TrainStageConfig(task=task, ppo=ppo, threads=threads)
-    with _progress(out, max_iterations) as on_chunk:
+    with progress(out, "train", max_iterations, _describe) as on_chunk:
         art, reused = run_train(
             command,
             config,
@@ -148,34 +148,6 @@ def train(
     out.result(payload, human)
 
 
-def _progress(out: Output, total: int) -> Any:
-    if not out.interactive:
-        return nullcontext(None)
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-
-    progress = Progress(
-        TextColumn("train"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.description}"),
-        console=out.err,
-        transient=True,
-    )
-
-    class _Callback:
-        def __enter__(self) -> Any:
-            progress.__enter__()
-            self.task = progress.add_task("", total=total)
-            return self.update
-
-        def __exit__(self, *exc: Any) -> None:
-            progress.__exit__(*exc)
-
-        def update(self, done: int, record: dict[str, float]) -> None:
-            text = (
-                f"episode {record['episode_length_s']:.1f} s  "
-                f"lin vel err {record.get('tracking.lin_vel_error', float('nan')):.2f} m/s"
-            )
-            progress.update(self.task, completed=done, description=text)
-
-    return _Callback()
+def _describe(record: dict[str, float]) -> str:
+    err = record.get("tracking.lin_vel_error", float("nan"))
+    return f"episode {record['episode_length_s']:.1f} s  lin vel err {err:.2f} m/s"
