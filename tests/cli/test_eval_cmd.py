@@ -135,3 +135,166 @@ def test_artifact_without_motion_exits_2_with_json_error(root: Path) -> None:
     assert body["ok"] is False and body["exit_code"] == 2 and "no motion" in body["error"]
     res = gmpctl("eval", "motion:g1", "-r", made["ref"], store=root)
     assert res.returncode == 2 and "holds no motion" in res.stderr
+
+
+# --------------------------------------------------------------- several REFs: side by side
+
+FIGURES = ["JFID", "KFID", "JDTW", "KDTW", "JDTW_per_frame", "KDTW_per_frame", "MELV"]
+
+
+@pytest.fixture(scope="module")
+def compare_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """motion:ref (walk1-3) and three candidates: motion:same (walk1-3, figures ~0),
+    motion:near (walk2-4), motion:far (walk8-9); motion:other (another robot)."""
+    store = ArtifactStore(tmp_path_factory.mktemp("compare") / "store")
+    write_clips(store, "ref", {f"walk{s}": walk(400, s) for s in (1, 2, 3)})
+    write_clips(store, "same", {f"walk{s}": walk(400, s) for s in (1, 2, 3)})
+    write_clips(store, "near", {f"walk{s}": walk(400, s) for s in (2, 3, 4)})
+    write_clips(store, "far", {f"walk{s}": walk(400, s) for s in (8, 9)})
+    write_clips(store, "other", {"walk1": walk(400, 1, profile="other_bot")})
+    return store.root
+
+
+def _without_reused(payload: dict[str, object]) -> dict[str, object]:
+    return {k: v for k, v in payload.items() if k != "reused"}
+
+
+def test_several_refs_give_one_object_with_a_row_per_ref(compare_root: Path) -> None:
+    refs = ("motion:far", "motion:same", "motion:near")
+    res = gmpctl("eval", *refs, "-r", "motion:ref", "--json", store=compare_root)
+    assert res.returncode == 0, res.stderr
+    body = one_json(res.stdout)
+    assert set(body) == {"ok", "results", "table"} and body["ok"] is True
+    results, table = body["results"], body["table"]
+    canonical = [f"{r}@v1" for r in refs]
+    assert [r["evaluated"] for r in results] == canonical
+    assert all(r["reused"] is False and r["reference"] == "motion:ref@v1" for r in results)
+    assert table["columns"] == FIGURES
+    assert [row["ref"] for row in table["rows"]] == canonical
+    singles = [
+        one_json(gmpctl("eval", r, "-r", "motion:ref", "--json", store=compare_root).stdout)
+        for r in refs
+    ]
+    for row, result, single in zip(table["rows"], results, singles, strict=True):
+        assert single["reused"] is True
+        assert _without_reused(result) == _without_reused(single)
+        assert row["eval"] == single["ref"]
+        assert {k: row[k] for k in FIGURES} == {k: single["figures"][k] for k in FIGURES}
+    jfid = {row["ref"]: row["JFID"] for row in table["rows"]}
+    assert jfid["motion:same@v1"] == pytest.approx(0.0, abs=1e-8)
+    assert 0.0 < jfid["motion:near@v1"] < jfid["motion:far@v1"]
+    lowest = min(singles, key=lambda s: s["figures"]["JFID"])["evaluated"]
+    assert table["best"]["JFID"] == lowest == "motion:same@v1"
+    assert table["best"]["KDTW"] == "motion:same@v1"
+    assert table["best"]["MELV"] is None  # mocap has no command: MELV is null everywhere
+    assert all(row["MELV"] is None for row in table["rows"])
+
+
+def _cells(stdout: str, ref: str) -> list[str]:
+    """The cells of the table row of ``ref`` in the human output."""
+    line = next(ln for ln in stdout.splitlines() if ln.startswith("│") and ref in ln)
+    return [cell.strip() for cell in line.strip("│").split("│")]
+
+
+def test_several_refs_human_table_marks_the_best_row(compare_root: Path) -> None:
+    res = gmpctl("eval", "motion:far", "motion:near", "-r", "motion:ref", store=compare_root)
+    assert res.returncode == 0, res.stderr
+    header = next(ln for ln in res.stdout.splitlines() if ln.startswith("┃"))
+    assert [c.strip() for c in header.strip("┃").split("┃")] == ["ref", *FIGURES]
+    far, near = _cells(res.stdout, "motion:far@v1"), _cells(res.stdout, "motion:near@v1")
+    assert far[0] == "motion:far@v1" and near[0] == "motion:near@v1"
+    # near is closer to the reference than far in every distance; MELV is n/a in both
+    assert all(cell.endswith("*") for cell in near[1:-1]), near
+    assert not any(cell.endswith("*") for cell in far), far
+    assert near[-1] == far[-1] == "n/a"
+    body = one_json(
+        gmpctl(
+            "eval", "motion:far", "motion:near", "-r", "motion:ref", "--json", store=compare_root
+        ).stdout
+    )
+    assert body["table"]["best"]["JFID"] == "motion:near@v1"
+    near_jfid = body["table"]["rows"][1]["JFID"]
+    assert near[1] == f"{near_jfid:.4g} *"
+    for needle in ("best of the column", "eval:far@v", "eval:near@v", "not applicable"):
+        assert needle in res.stdout, needle
+
+
+def _one_line_error(res: subprocess.CompletedProcess[str]) -> str:
+    assert res.returncode == 2, res.stderr
+    assert res.stdout == ""
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
+    assert "Traceback" not in res.stderr
+    return lines[0]
+
+
+def _eval_names(root: Path) -> set[str]:
+    return {a.manifest.name for a in ArtifactStore(root).artifacts("eval")}
+
+
+def test_name_with_several_refs_exits_2(compare_root: Path) -> None:
+    args = ("eval", "motion:far", "motion:near", "-r", "motion:ref", "--name", "mine")
+    line = _one_line_error(gmpctl(*args, store=compare_root))
+    assert "--name" in line
+    res = gmpctl(*args, "--json", store=compare_root)
+    assert res.returncode == 2
+    body = one_json(res.stdout)
+    assert body["ok"] is False and body["exit_code"] == 2 and "--name" in body["error"]
+    assert "mine" not in _eval_names(compare_root)
+
+
+@pytest.mark.parametrize(
+    "refs",
+    [("motion:near", "motion:near"), ("motion:far", "motion:near", "motion:near@v1")],
+)
+def test_duplicate_ref_exits_2(compare_root: Path, refs: tuple[str, ...]) -> None:
+    line = _one_line_error(gmpctl("eval", *refs, "-r", "motion:ref", store=compare_root))
+    assert f"REF {refs[-1]!r}" in line and "once" in line, line
+
+
+def test_bad_ref_among_several_is_named(compare_root: Path) -> None:
+    args = ("eval", "motion:near", "motion:other", "-r", "motion:ref")
+    line = _one_line_error(gmpctl(*args, store=compare_root))
+    assert "REF 'motion:other'" in line and "mismatched robot profiles" in line, line
+    res = gmpctl(*args, "--json", store=compare_root)
+    body = one_json(res.stdout)
+    assert res.returncode == 2 and body["ok"] is False and "REF 'motion:other'" in body["error"]
+    line = _one_line_error(gmpctl("eval", "motion:near", "motion:nope", store=compare_root))
+    assert "motion:nope" in line and "not found" in line
+
+
+def test_comparison_table_best_is_lowest_distance_and_highest_melv() -> None:
+    from gmpctl.cli.eval_cmd import comparison_table
+
+    def result(ref: str, **figures: float | None) -> dict[str, object]:
+        return {"ref": f"eval:{ref}@v1", "evaluated": f"rollout:{ref}@v1", "figures": figures}
+
+    table = comparison_table(
+        [
+            result("a", JFID=0.5, JDTW=2.0, MELV=1.0),
+            result("b", JFID=0.2, JDTW=float("nan"), MELV=2.5),
+            result("c", JFID=0.2, JDTW=3.0, MELV=None),
+        ]
+    )
+    assert table["columns"] == ["JFID", "JDTW", "MELV"]
+    assert [row["ref"] for row in table["rows"]] == ["rollout:a@v1", "rollout:b@v1", "rollout:c@v1"]
+    assert table["rows"][1] == {
+        "ref": "rollout:b@v1",
+        "eval": "eval:b@v1",
+        "JFID": 0.2,
+        "JDTW": None,
+        "MELV": 2.5,
+    }
+    # JFID tie: the first row in REF order; NaN is no value; MELV: the highest
+    assert table["best"] == {"JFID": "rollout:b@v1", "JDTW": "rollout:a@v1", "MELV": "rollout:b@v1"}
+    none = comparison_table([result("a", MELV=None), result("b", MELV=None)])
+    assert none["best"] == {"MELV": None}
+
+
+def test_help_says_several_refs_give_a_side_by_side_table(root: Path) -> None:
+    res = gmpctl("eval", "--help", store=root)
+    assert res.returncode == 0
+    text = " ".join(res.stdout.split())
+    assert "[REF]..." in text
+    assert "Several REFs give a side-by-side table" in text
+    assert "--name takes one REF only" in text

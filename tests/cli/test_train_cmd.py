@@ -36,6 +36,19 @@ def test_train_writes_a_policy_artifact(store: Path) -> None:
     assert again["reused"] is True
 
 
+def test_amp_baseline_trains_on_amp_rsl_rl(store: Path) -> None:
+    res = gmpctl("train", *TINY, "--guidance", "amp", "--json", store=store)
+    assert res.returncode == 0, res.stderr
+    body = one_json(res.stdout)
+    assert body["guidance"] == "amp" and body["iterations"] == 2
+    final = body["final"]
+    assert final["amp.style_reward"] > 0 and 0 <= final["amp.accuracy_expert"] <= 1
+    art = ArtifactStore(store).resolve(body["ref"], "policy")
+    meta = json.loads(art.file("policy.json").read_text())
+    assert meta["reference_command_artifact"] is None  # no reference observation
+    assert [b[0] for b in meta["observation_layout"]["policy"]][-1] == "last_action"
+
+
 @pytest.mark.parametrize(
     ("args", "match"),
     [(("--guidance", "ppo"), "--guidance"), (("--anchor", "never"), "--anchor")],

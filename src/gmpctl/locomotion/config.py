@@ -64,6 +64,12 @@ class TaskConfig(_Model):
         description="A fall when the base's up axis has a world z below this (cos of tilt).",
     )
     action_clip: float = Field(default=10.0, gt=0, description="Actions clipped to +-.")
+    only_positive_rewards: bool = Field(
+        default=True,
+        description="Clip each step's summed reward (termination excluded) at zero, as "
+        "legged_gym's only_positive_rewards does: early on the penalties outweigh the "
+        "task terms and a policy would otherwise learn that falling early pays.",
+    )
     commands: CommandConfig = Field(default_factory=CommandConfig, description="Commands.")
     randomization: Randomization = Field(
         default_factory=Randomization, description="Domain randomisation."

@@ -13,13 +13,17 @@ x0.25), projected gravity, command (divided by its range half-width), joint posi
 minus default, joint velocities (x0.05), last action, and with ``gmp`` guidance the
 next reference frame m_{t+1} (normalised as the prior's); ``critic`` = the same without
 noise plus base linear velocity (body frame, x2), base height, foot contacts, floor
-friction and added base mass (privileged). The layout is :attr:`LocomotionEnv.obs_layout`.
+friction and added base mass (privileged); with ``amp`` guidance an ``amp`` group (the
+discriminator's state, :func:`~gmpctl.locomotion.amp.amp_observation`). The layout is
+:attr:`LocomotionEnv.obs_layout`.
 
 Rewards (profile ``rewards``; every term logged per step as ``/reward/<term>``):
 task ``lin_vel_tracking`` exp(-|v_xy - c_xy|^2 / sigma) (heading frame) and
 ``ang_vel_tracking``; guidance ``joint_pos`` exp(-||q - q_ref|| / sigma) and
 ``keypoint_pos`` (keypoints minus base, heading frame); regularisation as the profile
-lists it. Terminations: base below ``min_base_height``, tilted beyond ``max_tilt_cos``,
+lists it. The summed reward of a step is clipped at zero before the termination penalty
+is added (``only_positive_rewards``, legged_gym's default). Terminations: base below
+``min_base_height``, tilted beyond ``max_tilt_cos``,
 or a ``contacts.terminate`` body touching the floor; time-outs are reported as such.
 """
 
@@ -37,6 +41,7 @@ from tensordict import TensorDict
 
 from gmpctl.command.commands import sample_commands, sample_intervals
 from gmpctl.core.robot_profile import RobotProfile
+from gmpctl.locomotion.amp import amp_observation
 from gmpctl.locomotion.backend import MujocoBatchBackend, PhysicsBackend
 from gmpctl.locomotion.config import TaskConfig
 from gmpctl.locomotion.frames import quat_rotate, quat_rotate_inverse, robot_features, yaw
@@ -299,18 +304,21 @@ class LocomotionEnv(VecEnv):
         if self.reference is not None:
             clean.append(self.ref_next)
             noisy.append(self.ref_next)
-        lin_vel_b = quat_rotate_inverse(self.base_quat, self.lin_vel_w) * LIN_VEL_SCALE
+        lin_vel_b = quat_rotate_inverse(self.base_quat, self.lin_vel_w)
         privileged = [
-            lin_vel_b,
+            lin_vel_b * LIN_VEL_SCALE,
             self.base_pos[:, 2:3],
             self.contact.float(),
             self.friction[:, None],
             self.added_mass[:, None],
         ]
-        return TensorDict(
-            {"policy": torch.cat(noisy, dim=-1), "critic": torch.cat(clean + privileged, dim=-1)},
-            batch_size=[self.num_envs],
-        )
+        groups = {
+            "policy": torch.cat(noisy, dim=-1),
+            "critic": torch.cat(clean + privileged, dim=-1),
+        }
+        if self.config.guidance == "amp":
+            groups["amp"] = amp_observation(self.dof_pos, self.dof_vel, lin_vel_b, self.ang_vel_b)
+        return TensorDict(groups, batch_size=[self.num_envs])
 
     def get_observations(self) -> TensorDict:
         return self.observations()
@@ -407,6 +415,9 @@ class LocomotionEnv(VecEnv):
         self.episode_length_buf += 1
         timed_out = (self.episode_length_buf >= self.max_episode_length) & ~fell
         reward = torch.stack(list(terms.values())).sum(dim=0)
+        if self.config.only_positive_rewards:
+            log_clipped = (reward < 0).float().mean()
+            reward = reward.clamp(min=0.0)
         term = self.profile.rewards.regularization.termination.weight
         reward = reward + term * fell.float()
         terms["termination"] = term * fell.float()
@@ -416,6 +427,8 @@ class LocomotionEnv(VecEnv):
         self.prev_keypoints = self.keypoints.clone()
         log = {f"/reward/{k}": (v * self.dt).mean() for k, v in terms.items()}
         log["/episode/fall_rate"] = fell.float().mean()
+        if self.config.only_positive_rewards:
+            log["/reward/clipped_fraction"] = log_clipped
         err = (self._heading_velocity()[:, :2] - self.command[:, :2]).norm(dim=1)
         log["/tracking/lin_vel_error"] = err.mean()
         done_ids = dones.nonzero().flatten()

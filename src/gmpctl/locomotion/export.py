@@ -17,6 +17,7 @@ from typing import Any
 import torch
 
 from gmpctl.locomotion.env import ANG_VEL_SCALE, DOF_VEL_SCALE, LIN_VEL_SCALE, LocomotionEnv
+from gmpctl.locomotion.train import actor_of
 
 
 def _gains(g: Any) -> dict[str, float]:
@@ -64,7 +65,7 @@ def export_policy(
     runner: Any, env: LocomotionEnv, file: Callable[[str], Path], reference_id: str | None
 ) -> None:
     """Write ``policy.pt``, ``policy.onnx`` and ``policy.json`` through ``file``."""
-    policy = runner.alg.get_policy()
+    policy = actor_of(runner)
     jit = torch.jit.script(policy.as_jit().to("cpu"))
     jit.save(str(file("policy.pt")))
     onnx_model = policy.as_onnx(verbose=False).to("cpu").eval()

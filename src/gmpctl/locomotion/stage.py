@@ -14,14 +14,15 @@ import shutil
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import torch
 from pydantic import BaseModel, ConfigDict, Field
 
-from gmpctl.core.errors import InputError, NotImplementedYet
+from gmpctl.core.errors import InputError
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.config import TaskConfig
-from gmpctl.locomotion.train import TENSORBOARD_DIR, PPOSettings, train_policy
+from gmpctl.locomotion.train import TENSORBOARD_DIR, AmpData, PPOSettings, train_policy
 
 STAGE = "train"
 #: Bump when the algorithm changes what it outputs for the same config.
@@ -70,10 +71,10 @@ def run_train(
     from gmpctl.locomotion.export import export_policy
     from gmpctl.locomotion.reference import reference_from_artifact
 
-    if config.task.guidance == "amp":
-        raise NotImplementedYet("gmpctl train --guidance amp: not implemented yet")
     command = input_command(store, ref)
     rank = int(os.getenv("RANK", "0"))
+    if config.task.guidance == "amp" and int(os.getenv("WORLD_SIZE", "1")) > 1:
+        raise InputError("--guidance amp: amp-rsl-rl's runner trains on one process; drop torchrun")
     plan = store.plan(
         kind="policy",
         name=name or f"{config.profile}-{config.task.guidance}",
@@ -106,6 +107,7 @@ def run_train(
         nthread=config.threads or None,
         device=device,
     )
+    amp = amp_data(store, command, profile, run_dir) if config.task.guidance == "amp" else None
     runner, history, resumed = train_policy(
         env,
         config.ppo,
@@ -114,6 +116,7 @@ def run_train(
         resume=resume,
         device=device,
         on_chunk=on_chunk,
+        amp=amp,
     )
     if rank != 0:
         raise SystemExit(0)
@@ -135,6 +138,26 @@ def run_train(
         )
     assert draft.artifact is not None
     return draft.artifact, False
+
+
+def amp_data(store: ArtifactStore, command: Artifact, profile: Any, run_dir: Path) -> AmpData:
+    """The AMP baseline's expert data: the clips the command's prior was trained on."""
+    from gmpctl.core.motion_artifact import load_motions
+    from gmpctl.evaluate.evaluable import lineage_motion
+    from gmpctl.locomotion.amp import DATA_DIR, write_dataset
+
+    motion = lineage_motion(store, command)
+    if motion is None:
+        raise InputError(f"{command.ref}: no motion artifact in its lineage for the AMP data")
+    priors = [store.by_id(i.id) for i in command.manifest.inputs if i.kind == "prior"]
+    clips = priors[0].manifest.config.get("train_clips") if priors and priors[0] else None
+    motions = load_motions(motion, list(clips) if clips else None)
+    names = list(profile.joints.active)
+    datasets = write_dataset(motions, names, run_dir / DATA_DIR)
+    guidance = profile.rewards.guidance
+    budget = guidance.joint_pos.weight + guidance.keypoint_pos.weight
+    dt = profile.physics.timestep * profile.physics.decimation
+    return AmpData(run_dir / DATA_DIR, datasets, names, budget * dt)
 
 
 def _copy_tensorboard(run_dir: Path, file: Callable[[str], Path]) -> None:

@@ -17,6 +17,7 @@ import contextlib
 import os
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -120,10 +121,40 @@ def _runner_class() -> type:
     return GlooRunner
 
 
-def make_runner(env: LocomotionEnv, config: PPOSettings, run_dir: Path | None, device: str) -> Any:
-    """The runner (rsl-rl prints go to the run folder's log)."""
+@dataclass(frozen=True)
+class AmpData:
+    """The expert data of the AMP baseline (:mod:`gmpctl.locomotion.amp`)."""
+
+    folder: Path
+    datasets: dict[str, float]
+    joint_names: list[str]
+    style_scale: float
+
+
+def make_runner(
+    env: LocomotionEnv,
+    config: PPOSettings,
+    run_dir: Path | None,
+    device: str,
+    amp: AmpData | None = None,
+) -> Any:
+    """The runner (rsl-rl prints go to the run folder's log): rsl-rl's ``OnPolicyRunner``,
+    or amp-rsl-rl's ``AMPOnPolicyRunner`` with ``amp`` data."""
     log_dir = str(run_dir / TENSORBOARD_DIR) if run_dir is not None else None
-    return _runner_class()(env, runner_config(config), log_dir=log_dir, device=device)
+    if amp is None:
+        return _runner_class()(env, runner_config(config), log_dir=log_dir, device=device)
+    from gmpctl.locomotion.amp import AmpEnvView, amp_config, runner_class
+
+    cfg = amp_config(
+        runner_config(config), amp.folder, amp.datasets, amp.joint_names, amp.style_scale
+    )
+    return runner_class()(AmpEnvView(env), cfg, log_dir=log_dir, device=device)
+
+
+def actor_of(runner: Any) -> Any:
+    """The actor network of either runner."""
+    alg = runner.alg
+    return alg.get_policy() if hasattr(alg, "get_policy") else alg.actor
 
 
 def train_policy(
@@ -135,12 +166,13 @@ def train_policy(
     resume: bool,
     device: str = "cpu",
     on_chunk: ChunkCallback | None = None,
+    amp: AmpData | None = None,
 ) -> tuple[Any, list[dict[str, float]], int]:
     """Train; returns the runner, one record per chunk, and the iteration resumed from."""
     torch.manual_seed(seed)
     log = (run_dir / LOG_FILE).open("a", encoding="utf-8")
     with contextlib.redirect_stdout(log):
-        runner = make_runner(env, config, run_dir, device)
+        runner = make_runner(env, config, run_dir, device, amp)
         done, history = 0, []
         path = run_dir / CHECKPOINT
         if resume and path.is_file():
@@ -169,17 +201,25 @@ def train_policy(
 
 
 def _record(runner: Any, env: LocomotionEnv, done: int, n: int, seconds: float) -> dict[str, float]:
-    logger = runner.logger
-    lengths = list(logger.lenbuffer)
-    rewards = list(logger.rewbuffer)
+    logs = env.pop_log()
+    logger = getattr(runner, "logger", None)  # amp-rsl-rl's runner keeps no episode buffers
+    lengths = list(logger.lenbuffer) if logger is not None else []
+    rewards = list(logger.rewbuffer) if logger is not None else []
     steps = n * env.num_envs * runner.cfg["num_steps_per_env"]
+    if lengths:
+        length_s = (sum(lengths) / len(lengths)) * env.dt
+    else:
+        length_s = logs.get("/episode/length_s", float("nan"))
     record = {
         "iteration": float(done),
         "env_steps": float(done * env.num_envs * runner.cfg["num_steps_per_env"]),
-        "episode_length_s": (sum(lengths) / len(lengths)) * env.dt if lengths else float("nan"),
+        "episode_length_s": length_s,
         "episode_reward": sum(rewards) / len(rewards) if rewards else float("nan"),
         "steps_per_s": steps / seconds,
-        "action_std": float(runner.alg.get_policy().output_std.detach().mean()),
+        "action_std": float(actor_of(runner).output_std.detach().mean()),
     }
-    record.update({k.strip("/").replace("/", "."): v for k, v in env.pop_log().items()})
+    record.update({k.strip("/").replace("/", "."): v for k, v in logs.items()})
+    record.update(
+        {f"amp.{k.removesuffix('_log')}": v for k, v in getattr(runner, "last_amp", {}).items()}
+    )
     return record

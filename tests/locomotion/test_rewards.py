@@ -1,0 +1,173 @@
+"""Every reward term against a value computed by hand on a constructed state, weights
+from the profile, the positive-reward clip, and the reference across resets."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from gmpctl.core.robot_profile import RobotProfile, load_robot_profile
+from gmpctl.core.store import Artifact, ArtifactStore
+from gmpctl.locomotion.config import Randomization, TaskConfig
+from gmpctl.locomotion.env import LocomotionEnv
+from gmpctl.locomotion.reference import reference_from_artifact
+from gmpctl.locomotion.scene import Scene, build_scene
+
+PROFILE = load_robot_profile("unitree_g1")
+J = len(PROFILE.joints.active)
+
+
+@pytest.fixture(scope="module")
+def scene() -> Scene:
+    return build_scene(PROFILE)
+
+
+def make(
+    scene: Scene, profile: RobotProfile = PROFILE, reference: object = None, **task: object
+) -> LocomotionEnv:
+    config = TaskConfig(
+        guidance="gmp" if reference is not None else "none",
+        randomization=Randomization.off(),
+        **task,
+    )
+    return LocomotionEnv(
+        profile, config, num_envs=2, seed=0, reference=reference, scene=scene, nthread=1
+    )
+
+
+def place(env: LocomotionEnv, qpos: np.ndarray, qvel: np.ndarray) -> None:
+    """Put both environments in the given state and read it."""
+    env.backend.reset(np.arange(2), qpos, qvel)
+    env._read()
+
+
+def standing(env: LocomotionEnv) -> tuple[np.ndarray, np.ndarray]:
+    return np.tile(env.init_qpos, (2, 1)), np.zeros((2, env.scene.model.nv))
+
+
+def test_base_motion_penalties(scene: Scene) -> None:
+    env = make(scene)
+    qpos, qvel = standing(env)
+    roll = 0.3
+    qpos[1, env.bq + 3 : env.bq + 7] = [math.cos(roll / 2), math.sin(roll / 2), 0.0, 0.0]
+    qvel[1, env.bv + 2] = 0.5  # vertical velocity, m/s
+    qvel[1, env.bv + 3 : env.bv + 5] = [0.3, 0.4]  # roll and pitch rates, body frame
+    place(env, qpos, qvel)
+    t = env.rewards()
+    assert t["orientation"][0] == pytest.approx(0.0, abs=1e-6)
+    assert t["orientation"][1] == pytest.approx(-6.0 * math.sin(roll) ** 2, rel=1e-4)
+    assert t["lin_vel_z"][1] == pytest.approx(-0.8 * 0.25, rel=1e-4)
+    assert t["ang_vel_xy"][1] == pytest.approx(-0.05 * 0.25, rel=1e-4)
+
+
+def test_joint_and_action_penalties(scene: Scene) -> None:
+    env = make(scene)
+    qpos, qvel = standing(env)
+    qpos[1, env.q_adr] += 0.1
+    qvel[1, env.v_adr] = 1.0
+    place(env, qpos, qvel)
+    env.last_dof_vel = torch.zeros(2, J)
+    env.actions = torch.full((2, J), 0.5)
+    env.last_actions = torch.full((2, J), 0.2)
+    env.last_last_actions = torch.full((2, J), -0.3)
+    t = env.rewards()
+    assert t["dof_deviation"][1] == pytest.approx(-0.1 * 0.1 * J, rel=1e-4)
+    assert t["dof_vel"][1] == pytest.approx(-5e-4 * J, rel=1e-4)
+    assert t["dof_acc"][1] == pytest.approx(-2e-8 * J * (1.0 / 0.02) ** 2, rel=1e-4)
+    assert t["action_rate"][0] == pytest.approx(-0.01 * J * 0.3**2, rel=1e-4)
+    assert t["action_smoothness"][0] == pytest.approx(-5e-3 * J * 0.2**2, rel=1e-3)
+
+
+def test_feet_air_time_and_no_fly(scene: Scene) -> None:
+    env = make(scene)
+    place(env, *standing(env))
+    env.command[:] = torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    env.air_time = torch.tensor([[0.7, 0.0], [0.7, 0.0]])
+    env.last_contact = torch.zeros(2, 2, dtype=torch.bool)
+    env.contact = torch.ones(2, 2, dtype=torch.bool)
+    t = env.rewards()
+    assert t["feet_air_time"][0] == pytest.approx(20.0 * (0.7 - 0.5), rel=1e-5)
+    assert t["feet_air_time"][1] == 0.0  # standing command: no stepping reward
+    assert t["no_fly"].tolist() == pytest.approx([0.8, 0.8])
+    env.contact = torch.zeros(2, 2, dtype=torch.bool)
+    t = env.rewards()
+    assert t["no_fly"].tolist() == [0.0, 0.0] and t["feet_air_time"].tolist() == [0.0, 0.0]
+
+
+def test_angular_velocity_tracking(scene: Scene) -> None:
+    env = make(scene)
+    qpos, qvel = standing(env)
+    qvel[:, env.bv + 5] = 0.3  # yaw rate (body z = world z upright)
+    place(env, qpos, qvel)
+    env.command[:] = torch.tensor([[0.0, 0.0, 0.3], [0.0, 0.0, -0.2]])
+    t = env.rewards()
+    assert t["ang_vel_tracking"][0] == pytest.approx(2.5, rel=1e-4)
+    assert t["ang_vel_tracking"][1] == pytest.approx(2.5 * math.exp(-4 * 0.25), rel=1e-3)
+
+
+def test_weights_come_from_the_profile(scene: Scene) -> None:
+    reg = PROFILE.rewards.regularization
+    doubled = reg.model_copy(
+        update={"orientation": reg.orientation.model_copy(update={"weight": -12.0})}
+    )
+    rewards = PROFILE.rewards.model_copy(update={"regularization": doubled})
+    env = make(scene, PROFILE.model_copy(update={"rewards": rewards}))
+    qpos, qvel = standing(env)
+    qpos[:, env.bq + 3 : env.bq + 7] = [math.cos(0.15), math.sin(0.15), 0.0, 0.0]
+    place(env, qpos, qvel)
+    assert env.rewards()["orientation"][0] == pytest.approx(-12.0 * math.sin(0.3) ** 2, rel=1e-4)
+
+
+def test_summed_reward_is_clipped_at_zero_before_the_termination(scene: Scene) -> None:
+    def first_reward(clip: bool) -> torch.Tensor:
+        env = make(scene, only_positive_rewards=clip)
+        qpos, qvel = standing(env)
+        qpos[0, env.bq + 2] = 0.2  # env 0 on the floor: a fall
+        qvel[:, env.v_adr] = 8.0  # heavy joint-velocity penalties for both
+        place(env, qpos, qvel)
+        return env.step(torch.full((2, J), 3.0))[1]
+
+    clipped, raw = first_reward(True), first_reward(False)
+    assert raw[1] < 0 and clipped[1] == 0.0
+    assert clipped[0] == pytest.approx(-200 * 0.02, rel=1e-6)  # only the termination
+    assert raw[0] < clipped[0]
+
+
+def test_guidance_terms_follow_the_reference(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+    ref = reference_from_artifact(store, command, 2)
+    env = make(scene, reference=ref)
+    place(env, *standing(env))
+    feats = env.features()
+    q = ref.layout.slices["q"]
+    shifted = feats.clone()
+    shifted[1, q.start] += 0.5  # env 1's reference: one joint 0.5 rad away
+    ref.anchor(torch.arange(2), shifted)
+    t = env.rewards()
+    w = PROFILE.rewards.guidance
+    assert t["joint_pos"][0] == pytest.approx(w.joint_pos.weight, rel=1e-4)
+    assert t["joint_pos"][1] == pytest.approx(w.joint_pos.weight * math.exp(-0.7 * 0.5), rel=1e-3)
+    assert t["keypoint_pos"][0] == pytest.approx(w.keypoint_pos.weight, rel=1e-3)
+
+
+def test_reference_is_re_anchored_to_the_robot_at_a_reset(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+    ref = reference_from_artifact(store, command, 2)
+    env = make(scene, reference=ref)
+    for _ in range(3):
+        env.step(torch.zeros(2, J))
+    kept = ref.state[1].clone()
+    env.reset_envs(torch.tensor([0]))
+    # env 0 restarts from one prior step after its own new state; env 1 is untouched
+    start = ref.normalise(env.features()[:1])
+    expected = ref.model.decode(ref.encoder(env.command[:1], start), start)
+    torch.testing.assert_close(ref.state[:1], expected, rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(ref.state[1], kept)
+    torch.testing.assert_close(env.ref_next[0], ref.state[0])
