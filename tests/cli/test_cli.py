@@ -46,15 +46,6 @@ def test_artifacts_subcommands_exist() -> None:
         assert sub in res.stdout
 
 
-@pytest.mark.parametrize("args", [("train", "--guidance", "amp")])
-def test_unbuilt_parts_say_so_and_fail(args: tuple[str, ...], tmp_path: Path) -> None:
-    res = gmpctl(*args, "--json", store=tmp_path)
-    assert res.returncode == 1
-    body = one_json(res.stdout)
-    assert body["ok"] is False and "not implemented yet" in body["error"]
-    assert "Traceback" not in res.stderr
-
-
 def test_artifacts_ls_json_on_empty_store(tmp_path: Path) -> None:
     res = gmpctl("artifacts", "ls", "--json", store=tmp_path)
     assert res.returncode == 0

@@ -119,3 +119,23 @@ def test_play_and_eval_a_policy(store: Path, tmp_path: Path) -> None:
     assert res.returncode == 0, res.stderr
     figures = one_json(res.stdout)["figures"]
     assert figures["JFID"] > 0 and figures["MELV"] is not None
+
+
+def test_play_plots_velocity_tracking_of_a_policy_and_its_rollout(
+    store: Path, tmp_path: Path
+) -> None:
+    assert gmpctl("train", *TINY, "--json", store=store).returncode == 0
+    live = tmp_path / "live.png"
+    args = ("--schedule", "0:0; 0.4:1.0", "--seconds", "0.8", "--plot", str(live), "--json")
+    res = gmpctl("play", "policy:unitree_g1-gmp", *args, store=store)
+    assert res.returncode == 0, res.stderr
+    body = one_json(res.stdout)
+    assert live.read_bytes()[:4] == b"\x89PNG" and body["tracking"]["seconds"] > 0.2
+    again = tmp_path / "again.png"
+    res = gmpctl("play", body["rollout"], "--plot", str(again), "--json", store=store)
+    assert res.returncode == 0, res.stderr
+    assert one_json(res.stdout)["tracking"] == body["tracking"]  # same rollout, same figure
+    res = gmpctl(
+        "play", "motion:unitree_g1", "--plot", str(tmp_path / "m.png"), "--json", store=store
+    )
+    assert res.returncode == 2 and "--plot" in one_json(res.stdout)["error"]

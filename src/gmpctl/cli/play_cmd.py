@@ -1,4 +1,5 @@
-"""``gmpctl play``: replay motion of an artifact, as an MCAP log and/or an mp4."""
+"""``gmpctl play``: replay motion of an artifact, as an MCAP log and/or an mp4, or run a
+policy live in MuJoCo's viewer (``--viewer``)."""
 
 from __future__ import annotations
 
@@ -29,6 +30,14 @@ def play(
     mcap: Annotated[
         Path | None, typer.Option("--mcap", help="Write the clip's motion log (MCAP) here.")
     ] = None,
+    plot: Annotated[
+        Path | None,
+        typer.Option(
+            "--plot",
+            help="Policy or rollout: write the velocity-tracking figure (commanded vs actual "
+            "forward velocity, foot contact forces) here (.png).",
+        ),
+    ] = None,
     seconds: Annotated[
         float | None, typer.Option("--seconds", min=0.0, help="Play only the first N seconds.")
     ] = None,
@@ -51,6 +60,14 @@ def play(
     ] = None,
     width: Annotated[int, typer.Option("--width", min=16, help="Video width in pixels.")] = 640,
     height: Annotated[int, typer.Option("--height", min=16, help="Video height in pixels.")] = 480,
+    viewer: Annotated[
+        bool,
+        typer.Option(
+            "--viewer",
+            help="Run a policy live in MuJoCo's interactive viewer, commanded from the "
+            "keyboard (needs a display; --command sets the starting command).",
+        ),
+    ] = False,
     store: StoreOpt = DEFAULT_STORE_PATH,
     device: DeviceOpt = "cpu",
     seed: SeedOpt = 0,
@@ -62,7 +79,14 @@ def play(
     clip's MCAP motion log with --mcap (for Foxglove). A prior artifact generates --frames
     frames (seeded) from a random training frame and replays them. A command encoder
     generates the reference motion for --command (held for --seconds, default 12) or
-    --schedule, with the command logged in the MCAP. A policy is not implemented yet.
+    --schedule, with the command logged in the MCAP. A policy artifact is rolled out in
+    MuJoCo under --command or --schedule into a rollout artifact (robot, GMP reference, foot
+    contact forces); --plot draws the velocity-tracking figure of that rollout.
+
+    --viewer runs a policy live in MuJoCo's viewer instead (nothing is written): arrow keys
+    up/down change vx, left/right the yaw rate, ',' and '.' vy, space stops; a fall resets
+    the robot, closing the window ends it. It excludes --video, --mcap, --schedule and
+    --seconds.
     """
     from gmpctl.core.motion_artifact import load_motions
     from gmpctl.core.motionlog import write_motion
@@ -74,6 +98,9 @@ def play(
     if video is not None:  # before anything imports mujoco (a policy rollout does)
         os.environ.setdefault("MUJOCO_GL", "egl")
     art = ArtifactStore(store).resolve(ref)
+    if viewer:
+        _view(out, ArtifactStore(store), art, command, seed, video, mcap, schedule, seconds)
+        return
     if (command or schedule) and art.manifest.kind not in ("command", "policy"):
         raise InputError(
             f"{art.ref}: --command/--schedule need a command or policy artifact; this is a "
@@ -81,8 +108,18 @@ def play(
         )
     if command and schedule:
         raise InputError("gmpctl play: give --command or --schedule, not both")
-    if video is None and mcap is None:
-        raise InputError("gmpctl play: nothing to write; give --video FILE.mp4 and/or --mcap FILE")
+    if video is None and mcap is None and plot is None:
+        raise InputError(
+            "gmpctl play: nothing to write; give --video FILE.mp4, --mcap FILE "
+            "and/or --plot FILE.png"
+        )
+    if plot is not None:
+        if art.manifest.kind not in ("policy", "rollout"):
+            raise InputError(
+                f"--plot: needs a policy or rollout artifact; {art.ref} is a {art.manifest.kind}"
+            )
+        if plot.suffix.lower() != ".png":
+            raise InputError(f"--plot {plot}: expected a .png file name")
     from gmpctl.core.motion_artifact import clip_files
 
     markers = None
@@ -112,7 +149,8 @@ def play(
         motion = gen[0]
     else:
         names = list(clip_files(art))
-        name = clip or (names[0] if names else "")
+        first = "rollout" if "rollout" in names else (names[0] if names else "")
+        name = clip or first  # a rollout artifact: the robot, not the reference it was shown
         motion = load_motions(art, [name])[name]
     if seconds is not None:
         motion = motion.slice(0, max(1, round(seconds * motion.fps)))
@@ -127,6 +165,16 @@ def play(
     if art.manifest.kind == "policy":
         result["rollout"] = rollout.ref
         result["fell"] = rec.fell
+    if plot is not None:
+        from gmpctl.locomotion.rollout import read_extras
+        from gmpctl.locomotion.tracking_plot import plot_tracking
+
+        if motion.command is None:
+            raise InputError(f"--plot: clip {name!r} of {art.ref} has no command to plot against")
+        force = rec.foot_force if art.manifest.kind == "policy" else read_extras(art, name)
+        force = force[: motion.n_frames]
+        result["plot"] = str(plot)
+        result["tracking"] = plot_tracking(motion, force, plot, title=f"{art.ref} {name}")
     if mcap is not None:
         write_motion(mcap, motion)
         result["mcap"] = str(mcap)
@@ -141,8 +189,52 @@ def play(
         result,
         lambda con: con.print(
             f"{art.ref} {name}: {motion.n_frames} frames -> "
-            f"{', '.join(str(p) for p in (mcap, video) if p)}"
+            f"{', '.join(str(p) for p in (mcap, video, plot) if p)}"
         ),
+    )
+
+
+def _view(
+    out: Output,
+    store: ArtifactStore,
+    art: Artifact,
+    command: str | None,
+    seed: int,
+    video: Path | None,
+    mcap: Path | None,
+    schedule: str | None,
+    seconds: float | None,
+) -> None:
+    """``--viewer``: the policy live in MuJoCo's viewer until its window closes."""
+    if art.manifest.kind != "policy":
+        raise InputError(
+            f"{art.ref}: --viewer runs a policy artifact; this is a {art.manifest.kind} artifact"
+        )
+    given = [
+        name
+        for name, value in (
+            ("--video", video),
+            ("--mcap", mcap),
+            ("--schedule", schedule),
+            ("--seconds", seconds),
+        )
+        if value is not None
+    ]
+    if given:
+        raise InputError(
+            f"gmpctl play --viewer: {', '.join(given)} do not apply to the live viewer; "
+            "drop them or drop --viewer"
+        )
+    from gmpctl.command.commands import parse_command
+    from gmpctl.locomotion.viewer import check_display, run_viewer
+
+    initial = parse_command(command) if command else (0.0, 0.0, 0.0)
+    check_display()  # before loading anything
+    out.note(f"{art.ref} live in the viewer; close its window to end")
+    summary = run_viewer(store, art, seed=seed, initial=initial)
+    out.result(
+        {"ok": True, "ref": art.ref, "viewer": True, **summary},
+        lambda con: con.print(f"{art.ref}: {summary['seconds']} s live, {summary['falls']} falls"),
     )
 
 

@@ -1,5 +1,5 @@
 """The pipeline stages as commands, registered in pipeline order. A part of a stage that
-is not built yet (e.g. ``train --guidance amp``) raises ``NotImplementedYet`` (exit 1)."""
+is not built yet raises ``NotImplementedYet`` (exit 1)."""
 
 from __future__ import annotations
 

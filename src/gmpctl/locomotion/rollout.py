@@ -180,6 +180,15 @@ def write_extras(recording: Recording, file: Any, name: str) -> None:
     file(f"extras/{name}.json").write_text(json.dumps(payload) + "\n", encoding="utf-8")
 
 
+def read_extras(art: Artifact, name: str) -> np.ndarray:
+    """``(T, 2)`` foot contact forces of clip ``name`` of a rollout artifact."""
+    path = f"extras/{name}.json"
+    if path not in {f.path for f in art.manifest.files}:
+        raise InputError(f"{art.ref}: no {path} (foot contact forces) for clip {name!r}")
+    body = json.loads(art.file(path).read_text(encoding="utf-8"))
+    return np.asarray(body["foot_normal_force_N"], dtype=np.float64)
+
+
 def record_rollout(
     store: ArtifactStore, art: Artifact, commands: np.ndarray, *, seed: int = 0
 ) -> tuple[Artifact, Recording]:
