@@ -31,8 +31,14 @@ gmpctl fit-command prior:unitree_g1 --preset quick
 echo "== the paper's protocol on generated reference motion (12 s at 0.5, 1.0, 1.5 m/s)"
 gmpctl eval command:unitree_g1 --exclude-reference-clip '*FW*'
 
-echo "== a short PPO run of the locomotion policy with GMP guidance (learning takes hours: see README)"
-gmpctl train command:unitree_g1 --guidance gmp --num-envs 64 --max-iterations 20
+echo "== short PPO runs of the locomotion policy: GMP guidance, pure RL, AMP (learning takes longer: see README)"
+for guidance in gmp none amp; do
+  gmpctl train command:unitree_g1 --guidance "$guidance" --num-envs 64 --max-iterations 20
+done
+
+echo "== the paper's protocol on policy rollouts, side by side (these short runs only stand briefly)"
+gmpctl eval policy:unitree_g1-gmp policy:unitree_g1-none policy:unitree_g1-amp \
+  --exclude-reference-clip '*FW*'
 
 echo "== replay a retarget as video and MCAP (out/)"
 mkdir -p out
@@ -41,5 +47,6 @@ gmpctl play motion:unitree_g1 --clip cmu_daz_07_03 --video out/cmu_daz_07_03.mp4
 gmpctl play prior:unitree_g1 --frames 500 --video out/prior_rollout.mp4
 gmpctl play command:unitree_g1 --schedule '0:0,0,0; 2:1.0,0,0; 6:1.0,0,0.3; 9:0,0,0' \
   --seconds 11 --video out/command_schedule.mp4 --mcap out/command_schedule.mcap
-gmpctl play policy:unitree_g1-gmp --command 0.5 --seconds 3 --video out/policy_rollout.mp4
-echo "demo done: artifacts in $STORE, videos in out/"
+gmpctl play policy:unitree_g1-gmp --schedule '0:0; 1:0.5; 2:1.0; 3:1.5' --seconds 4 \
+  --video out/policy_rollout.mp4 --plot out/policy_velocity_tracking.png
+echo "demo done: artifacts in $STORE; videos, MCAP logs and the tracking plot in out/"

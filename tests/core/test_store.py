@@ -216,3 +216,13 @@ def test_symlinks_are_refused(store: ArtifactStore, tmp_path: Path) -> None:
     with pytest.raises(InputError, match="links"), store.draft(plan) as draft:
         draft.file("link").symlink_to(tmp_path / "target")
     assert store.artifacts() == []
+
+
+def test_named_or_newest(store: ArtifactStore, make_art) -> None:
+    with pytest.raises(InputError, match="no prior artifact; run it first or give a REF"):
+        store.named_or_newest(None, "prior", "run it first")
+    old = make_art(name="old", kind="prior")
+    new = make_art(name="new", kind="prior")
+    make_art(name="newer", kind="motion")  # another kind does not count
+    assert store.named_or_newest(None, "prior", "x").manifest.id == new.manifest.id
+    assert store.named_or_newest("prior:old", "prior", "x").manifest.id == old.manifest.id

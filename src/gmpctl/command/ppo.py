@@ -22,9 +22,9 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from gmpctl.command.encoder import CommandEncoder
 from gmpctl.command.env import LatentEnv
+from gmpctl.core.runs import TENSORBOARD_DIR
 
 CHECKPOINT = "checkpoint.pt"
-TENSORBOARD_DIR = "tensorboard"
 LOG_FILE = "rsl_rl.log"
 
 IterationCallback = Callable[[int, dict[str, float]], None]

@@ -27,9 +27,10 @@ from gmpctl.command.commands import CommandConfig
 from gmpctl.command.encoder import CommandEncoder
 from gmpctl.command.env import LatentEnv, RewardConfig
 from gmpctl.command.figures import TrackingConfig, naturalness, targets_met, tracking
-from gmpctl.command.ppo import TENSORBOARD_DIR, PPOConfig, train_ppo
+from gmpctl.command.ppo import PPOConfig, train_ppo
 from gmpctl.core.errors import InputError
 from gmpctl.core.motion import Motion
+from gmpctl.core.runs import copy_tensorboard
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.prior.figures import Prior
 
@@ -101,14 +102,7 @@ def preset_config(preset: str, method: Method, profile: str, **overrides: Any) -
 
 def input_prior(store: ArtifactStore, ref: str | None) -> Artifact:
     """The prior named, or the newest prior artifact."""
-    if ref:
-        return store.resolve(ref, "prior")
-    arts = store.artifacts("prior")
-    if not arts:
-        raise InputError(
-            f"store {store.root}: no prior artifact; run `gmpctl fit-prior` first or give a REF"
-        )
-    return max(arts, key=lambda a: a.manifest.created_at)
+    return store.named_or_newest(ref, "prior", "run `gmpctl fit-prior` first")
 
 
 def training_motions(store: ArtifactStore, prior_art: Artifact) -> list[Motion]:
@@ -212,7 +206,7 @@ def run_fit_command(
 
         trace = schedule_trace(prior, encoder, seed)
         tracking_plot(trace, draft.file("tracking.png"), title=f"{plan.name} ({config.method})")
-        _copy_tensorboard(run_dir, draft.file)
+        copy_tensorboard(run_dir, draft.file)
         draft.metrics.update(
             {
                 "preset": config.preset,
@@ -242,12 +236,6 @@ def save_encoder(encoder: CommandEncoder, file: Callable[[str], Path]) -> None:
         "action_clip": encoder.action_clip,
     }
     file("encoder.json").write_text(json.dumps(sizes, indent=2) + "\n", encoding="utf-8")
-
-
-def _copy_tensorboard(run_dir: Path, file: Callable[[str], Path]) -> None:
-    board = run_dir / TENSORBOARD_DIR
-    for path in sorted(board.rglob("*tfevents*")) if board.is_dir() else []:
-        shutil.copyfile(path, file(f"{TENSORBOARD_DIR}/{path.relative_to(board).as_posix()}"))
 
 
 @dataclass(frozen=True)

@@ -253,6 +253,16 @@ class ArtifactStore:
 
         return resolve_ref(self, ref, kind)
 
+    def named_or_newest(self, ref: str | None, kind: str, hint: str) -> Artifact:
+        """The artifact ``ref`` names (of ``kind``), or the newest of ``kind``; ``hint``
+        says how to make one when there is none."""
+        if ref:
+            return self.resolve(ref, kind)
+        arts = self.artifacts(kind)
+        if not arts:
+            raise InputError(f"store {self.root}: no {kind} artifact; {hint} or give a REF")
+        return max(arts, key=lambda a: a.manifest.created_at)
+
     def by_id(self, artifact_id: str) -> Artifact | None:
         for art in self.artifacts():
             if art.manifest.id == artifact_id:

@@ -20,9 +20,10 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field
 
 from gmpctl.core.errors import InputError
+from gmpctl.core.runs import copy_tensorboard
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.config import TaskConfig
-from gmpctl.locomotion.train import TENSORBOARD_DIR, AmpData, PPOSettings, train_policy
+from gmpctl.locomotion.train import AmpData, PPOSettings, train_policy
 
 STAGE = "train"
 #: Bump when the algorithm changes what it outputs for the same config.
@@ -43,14 +44,7 @@ class TrainStageConfig(BaseModel):
 
 def input_command(store: ArtifactStore, ref: str | None) -> Artifact:
     """The command artifact named, or the newest one."""
-    if ref:
-        return store.resolve(ref, "command")
-    arts = store.artifacts("command")
-    if not arts:
-        raise InputError(
-            f"store {store.root}: no command artifact; run `gmpctl fit-command` first or give a REF"
-        )
-    return max(arts, key=lambda a: a.manifest.created_at)
+    return store.named_or_newest(ref, "command", "run `gmpctl fit-command` first")
 
 
 def run_train(
@@ -123,7 +117,7 @@ def run_train(
     with store.draft(plan, seed=seed, device=device, force=force) as draft:
         runner.save(str(draft.file("model.pt")), infos={"history": history})
         export_policy(runner, env, draft.file, command.manifest.id if reference else None)
-        _copy_tensorboard(run_dir, draft.file)
+        copy_tensorboard(run_dir, draft.file)
         draft.metrics.update(
             {
                 "guidance": config.task.guidance,
@@ -158,12 +152,6 @@ def amp_data(store: ArtifactStore, command: Artifact, profile: Any, run_dir: Pat
     budget = guidance.joint_pos.weight + guidance.keypoint_pos.weight
     dt = profile.physics.timestep * profile.physics.decimation
     return AmpData(run_dir / DATA_DIR, datasets, names, budget * dt)
-
-
-def _copy_tensorboard(run_dir: Path, file: Callable[[str], Path]) -> None:
-    board = run_dir / TENSORBOARD_DIR
-    for path in sorted(board.rglob("*tfevents*")) if board.is_dir() else []:
-        shutil.copyfile(path, file(f"{TENSORBOARD_DIR}/{path.relative_to(board).as_posix()}"))
 
 
 def load_policy(art: Artifact) -> torch.jit.ScriptModule:

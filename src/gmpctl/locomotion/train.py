@@ -24,10 +24,10 @@ from typing import Any
 import torch
 from pydantic import BaseModel, ConfigDict, Field
 
+from gmpctl.core.runs import TENSORBOARD_DIR
 from gmpctl.locomotion.env import LocomotionEnv
 
 CHECKPOINT = "checkpoint.pt"
-TENSORBOARD_DIR = "tensorboard"
 LOG_FILE = "rsl_rl.log"
 
 ChunkCallback = Callable[[int, dict[str, float]], None]

@@ -26,6 +26,7 @@ from gmpctl.core.errors import InputError
 from gmpctl.core.features import FeatureLayout, FloatArray
 from gmpctl.core.motion import Motion
 from gmpctl.core.motion_artifact import load_motions
+from gmpctl.core.runs import copy_tensorboard
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.prior.data import PriorData, prepare
 from gmpctl.prior.figures import (
@@ -39,7 +40,6 @@ from gmpctl.prior.figures import (
 from gmpctl.prior.model import MotionCVAE
 from gmpctl.prior.train import (
     ACTIVE_KL,
-    TENSORBOARD_DIR,
     EpochCallback,
     TrainConfig,
     Windows,
@@ -216,11 +216,7 @@ def _write_files(file: Callable[[str], Path], prior: Prior, data: PriorData, run
     torch.save(torch.from_numpy(prior.start_pool).float(), file("start_frames.pt"))
     layout = {**data.layout.to_dict(), "names": data.layout.names, "units": data.layout.units}
     file("layout.json").write_text(json.dumps(layout, indent=2) + "\n", encoding="utf-8")
-    board = run_dir / TENSORBOARD_DIR
-    for path in sorted(board.rglob("*")) if board.is_dir() else []:
-        if path.is_file():
-            target = file(f"{TENSORBOARD_DIR}/{path.relative_to(board).as_posix()}")
-            shutil.copyfile(path, target)
+    copy_tensorboard(run_dir, file)
 
 
 def _metrics(

@@ -24,6 +24,7 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field
 
 from gmpctl.core.errors import InputError
+from gmpctl.core.runs import TENSORBOARD_DIR
 from gmpctl.prior.loss import cvae_loss, kl_per_dim
 from gmpctl.prior.model import ModelConfig, MotionCVAE
 from gmpctl.prior.schedule import (
@@ -38,7 +39,6 @@ from gmpctl.prior.schedule import (
 ACTIVE_KL = 0.01
 
 CHECKPOINT_DIR = "checkpoints"
-TENSORBOARD_DIR = "tensorboard"
 
 
 class TrainConfig(BaseModel):
