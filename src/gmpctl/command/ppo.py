@@ -18,10 +18,11 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from gmpctl.command.encoder import CommandEncoder
 from gmpctl.command.env import LatentEnv
+from gmpctl.core.ppo import PPOBase, rsl_rl_config
 from gmpctl.core.runs import TENSORBOARD_DIR
 
 CHECKPOINT = "checkpoint.pt"
@@ -30,22 +31,15 @@ LOG_FILE = "rsl_rl.log"
 IterationCallback = Callable[[int, dict[str, float]], None]
 
 
-class PPOConfig(BaseModel):
+class PPOConfig(PPOBase):
     """PPO settings of the encoder (recorded); the defaults are the ``quick`` preset's."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
     num_envs: int = Field(default=1024, ge=1, description="Parallel decoder rollouts.")
-    steps_per_env: int = Field(default=24, ge=1, description="Steps per rollout per iteration.")
     iterations: int = Field(default=350, ge=1, description="PPO iterations.")
     hidden: tuple[int, ...] = Field(
         default=(256, 256, 256), min_length=1, description="Actor and critic hidden sizes (ELU)."
     )
     init_std: float = Field(default=1.0, gt=0, description="Initial exploration std of z.")
-    learning_rate: float = Field(default=1e-3, gt=0, description="Adam learning rate (adaptive).")
-    desired_kl: float = Field(default=0.01, gt=0, description="Target KL of the adaptive LR.")
-    gamma: float = Field(default=0.99, gt=0, le=1, description="Discount.")
-    lam: float = Field(default=0.95, gt=0, le=1, description="GAE lambda.")
     epochs: int = Field(default=4, ge=1, description="Learning epochs per iteration.")
     mini_batches: int = Field(default=2, ge=1, description="Mini-batches per epoch.")
     entropy_coef: float = Field(default=0.0, ge=0, description="Entropy bonus.")
@@ -53,41 +47,8 @@ class PPOConfig(BaseModel):
 
 
 def runner_config(config: PPOConfig) -> dict[str, Any]:
-    """rsl-rl's train config for :class:`rsl_rl.runners.OnPolicyRunner`."""
-    hidden = list(config.hidden)
-    return {
-        "num_steps_per_env": config.steps_per_env,
-        "save_interval": 10**9,
-        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
-        "logger": "tensorboard",
-        "algorithm": {
-            "class_name": "PPO",
-            "learning_rate": config.learning_rate,
-            "schedule": "adaptive",
-            "desired_kl": config.desired_kl,
-            "num_learning_epochs": config.epochs,
-            "num_mini_batches": config.mini_batches,
-            "clip_param": 0.2,
-            "gamma": config.gamma,
-            "lam": config.lam,
-            "entropy_coef": config.entropy_coef,
-            "value_loss_coef": 1.0,
-            "max_grad_norm": 1.0,
-        },
-        "actor": {
-            "class_name": "MLPModel",
-            "hidden_dims": hidden,
-            "activation": "elu",
-            "obs_normalization": False,
-            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": config.init_std},
-        },
-        "critic": {
-            "class_name": "MLPModel",
-            "hidden_dims": hidden,
-            "activation": "elu",
-            "obs_normalization": False,
-        },
-    }
+    """rsl-rl's train config (no observation normalisation: the features come normalised)."""
+    return rsl_rl_config(config, obs_normalization=False)
 
 
 def encoder_from_runner(runner: Any, env: LatentEnv, hidden: tuple[int, ...]) -> CommandEncoder:

@@ -22,8 +22,9 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
+from gmpctl.core.ppo import PPOBase, rsl_rl_config
 from gmpctl.core.runs import TENSORBOARD_DIR
 from gmpctl.locomotion.env import LocomotionEnv
 
@@ -33,64 +34,18 @@ LOG_FILE = "rsl_rl.log"
 ChunkCallback = Callable[[int, dict[str, float]], None]
 
 
-class PPOSettings(BaseModel):
-    """PPO settings of the policy (recorded)."""
+class PPOSettings(PPOBase):
+    """PPO settings of the policy (recorded); the network and rates are the paper's."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    num_envs: int = Field(default=256, ge=1, description="Environments (per rank).")
-    steps_per_env: int = Field(default=24, ge=1, description="Steps per env per iteration.")
     max_iterations: int = Field(default=1500, ge=1, description="PPO iterations.")
-    hidden: tuple[int, ...] = Field(default=(512, 256, 128), description="Actor/critic sizes.")
-    learning_rate: float = Field(default=1e-3, gt=0, description="Adam learning rate.")
-    init_std: float = Field(default=1.0, gt=0, description="Initial action std.")
-    entropy_coef: float = Field(default=0.01, ge=0, description="Entropy bonus.")
-    gamma: float = Field(default=0.99, gt=0, le=1, description="Discount.")
-    lam: float = Field(default=0.95, gt=0, le=1, description="GAE lambda.")
-    epochs: int = Field(default=5, ge=1, description="Learning epochs per iteration.")
-    mini_batches: int = Field(default=4, ge=1, description="Mini-batches per epoch.")
-    checkpoint_every: int = Field(default=25, ge=1, description="Checkpoint every N iterations.")
     max_minutes: float | None = Field(
         default=None, gt=0, description="Stop after the chunk that passes this wall time."
     )
 
 
 def runner_config(config: PPOSettings) -> dict[str, Any]:
-    """rsl-rl's train config."""
-    hidden = list(config.hidden)
-    return {
-        "num_steps_per_env": config.steps_per_env,
-        "save_interval": 10**9,
-        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
-        "logger": "tensorboard",
-        "algorithm": {
-            "class_name": "PPO",
-            "learning_rate": config.learning_rate,
-            "schedule": "adaptive",
-            "desired_kl": 0.01,
-            "num_learning_epochs": config.epochs,
-            "num_mini_batches": config.mini_batches,
-            "clip_param": 0.2,
-            "gamma": config.gamma,
-            "lam": config.lam,
-            "entropy_coef": config.entropy_coef,
-            "value_loss_coef": 1.0,
-            "max_grad_norm": 1.0,
-        },
-        "actor": {
-            "class_name": "MLPModel",
-            "hidden_dims": hidden,
-            "activation": "elu",
-            "obs_normalization": True,
-            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": config.init_std},
-        },
-        "critic": {
-            "class_name": "MLPModel",
-            "hidden_dims": hidden,
-            "activation": "elu",
-            "obs_normalization": True,
-        },
-    }
+    """rsl-rl's train config, with empirical observation normalisation."""
+    return rsl_rl_config(config, obs_normalization=True)
 
 
 def _runner_class() -> type:
