@@ -69,6 +69,9 @@ def test_exports_reproduce_the_actor(scene: Scene, tmp_path: Path) -> None:
     expected = runner.alg.get_policy()(obs)
     jit = torch.jit.load(str(out / "policy.pt"))
     torch.testing.assert_close(jit(obs["policy"]), expected, rtol=1e-5, atol=1e-5)
+    exported = torch.export.load(str(out / "policy.pt2")).module()
+    torch.testing.assert_close(exported(obs["policy"]), expected, rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(exported(obs["policy"][:1]), expected[:1], rtol=1e-5, atol=1e-5)
     onnx.checker.check_model(onnx.load(str(out / "policy.onnx")))
     meta = json.loads((out / "policy.json").read_text())
     assert meta["joint_names"] == list(e.idx.joint_names) and meta["control_rate_hz"] == 50.0

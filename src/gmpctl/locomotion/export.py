@@ -1,7 +1,9 @@
 """Deployment exports of a trained policy: TorchScript, ONNX and a metadata file.
 
-``policy.pt`` (TorchScript) and ``policy.onnx`` map the ``policy`` observation vector
-(observation normalisation included) to the action; ``policy.json`` says everything a
+``policy.pt`` (TorchScript), ``policy.pt2`` (``torch.export``, the successor of
+TorchScript, which torch 2.13 deprecates) and ``policy.onnx`` map the ``policy``
+observation vector (observation normalisation included) to the action; ``policy.json``
+says everything a
 robot-side controller needs to use them: joint names and order, default pose, PD gains and
 torque limits, action scale, observation layout and scales, command scale, control rate,
 and (GMP) the prior and command encoder the reference observation comes from.
@@ -64,10 +66,17 @@ def metadata(env: LocomotionEnv, reference_id: str | None) -> dict[str, Any]:
 def export_policy(
     runner: Any, env: LocomotionEnv, file: Callable[[str], Path], reference_id: str | None
 ) -> None:
-    """Write ``policy.pt``, ``policy.onnx`` and ``policy.json`` through ``file``."""
+    """Write ``policy.pt``, ``policy.pt2``, ``policy.onnx`` and ``policy.json`` through
+    ``file``."""
     policy = actor_of(runner)
-    jit = torch.jit.script(policy.as_jit().to("cpu"))
-    jit.save(str(file("policy.pt")))
+    plain = policy.as_jit().to("cpu").eval()
+    torch.jit.script(plain).save(str(file("policy.pt")))
+    width = sum(size for _, size in env.obs_layout.policy)
+    batch = torch.export.Dim("batch", min=1, max=1 << 16)
+    program = torch.export.export(
+        plain, (torch.zeros(2, width),), dynamic_shapes=({0: batch},), strict=False
+    )
+    torch.export.save(program, str(file("policy.pt2")))
     onnx_model = policy.as_onnx(verbose=False).to("cpu").eval()
     torch.onnx.export(
         onnx_model,

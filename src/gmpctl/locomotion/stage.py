@@ -154,8 +154,14 @@ def amp_data(store: ArtifactStore, command: Artifact, profile: Any, run_dir: Pat
     return AmpData(run_dir / DATA_DIR, datasets, names, budget * dt)
 
 
-def load_policy(art: Artifact) -> torch.jit.ScriptModule:
-    """The TorchScript policy of a policy artifact."""
+def load_policy(art: Artifact) -> Callable[[torch.Tensor], torch.Tensor]:
+    """The exported policy of a policy artifact: ``policy.pt2`` (torch.export), or the
+    TorchScript ``policy.pt`` of artifacts written before it existed."""
     if art.manifest.kind != "policy":
         raise InputError(f"{art.ref}: a {art.manifest.kind} artifact; expected a policy")
+    if "policy.pt2" in {f.path for f in art.manifest.files}:
+        module: Callable[[torch.Tensor], torch.Tensor] = torch.export.load(
+            str(art.file("policy.pt2"))
+        ).module()
+        return module
     return torch.jit.load(str(art.file("policy.pt")), map_location="cpu")
