@@ -178,7 +178,7 @@ def test_keypoints_and_contact_bodies_resolve(name: str) -> None:
     assert index.keypoint_names == tuple(profile.keypoints)
     assert model.body(index.base_body_id).name == profile.model.base_body
     bodies = [model.body(b).name for b in range(model.nbody)]
-    for pattern in [*profile.contacts.penalize, *profile.contacts.terminate]:
+    for pattern in profile.contacts.terminate:
         assert any(re.fullmatch(pattern, b) for b in bodies), pattern
 
 

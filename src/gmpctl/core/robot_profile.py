@@ -315,11 +315,9 @@ class Rewards(_Strict):
 
 
 class Contacts(_Strict):
-    """Bodies whose contacts are penalized or end an episode."""
+    """Bodies whose contact with the floor ends an episode (contacts between the robot's
+    own bodies are the self-collision penalty)."""
 
-    penalize: list[Pattern] = Field(
-        default_factory=list, description="Regexes of body names penalized on contact."
-    )
     terminate: list[Pattern] = Field(
         default_factory=list, description="Regexes of body names whose contact ends an episode."
     )
