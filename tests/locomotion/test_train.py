@@ -13,7 +13,7 @@ from gmpctl.locomotion.config import Randomization, TaskConfig
 from gmpctl.locomotion.env import LocomotionEnv
 from gmpctl.locomotion.export import export_policy
 from gmpctl.locomotion.scene import Scene, build_scene
-from gmpctl.locomotion.train import PPOSettings, train_policy
+from gmpctl.locomotion.train import PPOSettings, make_runner, train_policy
 
 PROFILE = load_robot_profile("unitree_g1")
 TINY = PPOSettings(
@@ -47,6 +47,9 @@ def test_training_is_seeded_and_resume_continues(scene: Scene, tmp_path: Path) -
     a, hist = run("a", 4)
     b, _ = run("b", 4)
     torch.testing.assert_close(weights(a), weights(b))
+    torch.manual_seed(0)
+    initial = make_runner(env(scene), TINY, None, "cpu")
+    assert not torch.allclose(weights(initial), weights(a))  # PPO changed the policy
     assert [h["iteration"] for h in hist] == [2.0, 4.0]
     assert {"episode_length_s", "reward.lin_vel_tracking", "steps_per_s"} <= set(hist[-1])
     run("c", 2)
