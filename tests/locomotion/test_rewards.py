@@ -171,3 +171,23 @@ def test_reference_is_re_anchored_to_the_robot_at_a_reset(
     torch.testing.assert_close(ref.state[:1], expected, rtol=1e-5, atol=1e-5)
     torch.testing.assert_close(ref.state[1], kept)
     torch.testing.assert_close(env.ref_next[0], ref.state[0])
+
+
+@pytest.mark.parametrize("anchor", ["continuous", "reset"])
+def test_reference_follows_the_anchor_mode_between_resets(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact], anchor: str
+) -> None:
+    store, command = command_store
+    ref = reference_from_artifact(store, command, 2)
+    env = make(scene, reference=ref, anchor=anchor)
+    env.step(torch.zeros(2, J))
+    before = ref.state.clone()
+    keypoints = env.keypoints.clone()
+    env.step(torch.zeros(2, J))
+    if anchor == "continuous":  # one prior step from the robot's own new state
+        kv = (env.keypoints - keypoints) / env.dt
+        start = ref.normalise(env.features(kv))
+    else:  # one prior step from its own previous frame
+        start = before
+    expected = ref.model.decode(ref.encoder(env.command, start), start)
+    torch.testing.assert_close(ref.state, expected, rtol=1e-5, atol=1e-5)

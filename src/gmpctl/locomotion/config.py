@@ -52,9 +52,11 @@ class TaskConfig(_Model):
     r_dof: bool = Field(default=True, description="The joint-angle guidance term (ablation).")
     r_keypos: bool = Field(default=True, description="The keypoint guidance term (ablation).")
     anchor: Anchor = Field(
-        default="reset",
-        description="reset: the reference rolls out from its own output and is re-anchored "
-        "to the robot's measured state at resets; continuous: re-anchored every step.",
+        default="continuous",
+        description="continuous (default): the reference is re-anchored to the robot's "
+        "measured state every step, m_{t+1} = f(c, m_t) of the robot's own m_t; reset: it "
+        "rolls out from its own output and is re-anchored only at resets. Measured on G1: "
+        "continuous reaches 15 s episodes in about 2.2 M steps, reset in more than 4 M.",
     )
     min_base_height: float = Field(
         default=0.45, gt=0, description="A base below this height (m) is a fall."

@@ -9,9 +9,12 @@ Every policy step the generator advances each environment's reference by one fra
   re-anchored to the robot's measured state (its feature frame). The reference then stays
   a natural motion of its own (the prior only ever sees its own kind of frames), at the
   cost of drifting away from a robot that lags behind it;
-* ``continuous``: re-anchored to the robot's measured state every step: the reference is
-  always one natural step ahead of where the robot is, but the prior is fed simulated
-  frames, outside the data it was trained on.
+* ``continuous`` (the default): re-anchored to the robot's measured state every step: the
+  reference is always one natural step ahead of where the robot is, but the prior is fed
+  simulated frames, outside the data it was trained on.
+
+The choice matters: in 30-minute G1 runs (README) ``continuous`` reached 15 s episodes
+after about 2.2 M steps, ``reset`` 10.7 s after 3.8 M, so ``continuous`` is the default.
 """
 
 from __future__ import annotations
