@@ -25,6 +25,16 @@ OUT = Path(__file__).resolve().parents[1] / "docs" / "images" / "train_curves.pn
 KEYS = ("episode_length_s", "reward.lin_vel_tracking", "tracking.lin_vel_error")
 
 
+def _variant(task: dict) -> str:
+    """The run's guidance, with its anchor mode and ablations (from the recorded task)."""
+    guidance = task.get("guidance", "?")
+    parts = [guidance]
+    if guidance == "gmp":
+        parts.append(f"anchor {task.get('anchor', 'reset')}")
+        parts += [f"no {t}" for t in ("r_dof", "r_keypos") if task.get(t) is False]
+    return ", ".join(parts)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("refs", nargs="+")
@@ -42,7 +52,7 @@ def main() -> None:
         art = store.resolve(ref, "policy")
         hist = art.manifest.metrics["history"]
         steps = [h["env_steps"] / 1e6 for h in hist]
-        label = f"{art.manifest.metrics['guidance']} ({art.ref})"
+        label = f"{_variant(art.manifest.config.get('task', {}))} ({art.ref})"
         for ax, key in zip(axes, KEYS, strict=True):
             ax.plot(steps, [h.get(key, float("nan")) for h in hist], label=label)
         reached = {
