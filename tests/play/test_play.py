@@ -73,6 +73,37 @@ def test_play_writes_video_and_mcap(store: ArtifactStore, tmp_path: Path) -> Non
     assert body["frames"] == 5 and body["clip"] == "stand"
     assert video.stat().st_size > 0 and not (tmp_path / "stand.part.mp4").exists()
     assert read_motion(log).n_frames == 5
+    # 25 fps from a 50 Hz clip: frames 0, 2, 4, played in real time
+    assert body["video_frames"] == 3 == _video_frames(video)
+    assert _video_fps(video) == pytest.approx(25.0)
+
+
+@pytest.mark.parametrize(("fps", "frames"), [(50.0, 10), (10.0, 2)])
+def test_video_fps_sets_the_stride(
+    store: ArtifactStore, tmp_path: Path, fps: float, frames: int
+) -> None:
+    video = tmp_path / "stand.mp4"
+    res = gmpctl(
+        "play", "motion:stand", "--video", str(video), "--video-fps", str(fps),
+        "--width", "32", "--height", "32", "--json", store=store,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["video_frames"] == frames == _video_frames(video)
+    assert _video_fps(video) == pytest.approx(50.0 / round(50.0 / fps))
+
+
+def _video_frames(path: Path) -> int:
+    import imageio.v2 as imageio
+
+    with imageio.get_reader(path) as reader:
+        return sum(1 for _ in reader)
+
+
+def _video_fps(path: Path) -> float:
+    import imageio.v2 as imageio
+
+    with imageio.get_reader(path) as reader:
+        return float(reader.get_meta_data()["fps"])
 
 
 def test_play_needs_an_output(store: ArtifactStore) -> None:

@@ -60,6 +60,15 @@ def play(
     ] = None,
     width: Annotated[int, typer.Option("--width", min=16, help="Video width in pixels.")] = 640,
     height: Annotated[int, typer.Option("--height", min=16, help="Video height in pixels.")] = 480,
+    video_fps: Annotated[
+        float,
+        typer.Option(
+            "--video-fps",
+            min=1.0,
+            help="Video frame rate: every n-th frame of the clip is rendered (50 Hz clips "
+            "at 25 fps: every second one), played in real time.",
+        ),
+    ] = 25.0,
     viewer: Annotated[
         bool,
         typer.Option(
@@ -183,7 +192,9 @@ def play(
 
         profile = load_robot_profile(motion.metadata.get("profile", "unitree_g1"))
         out.note(f"rendering {motion.n_frames} frames of {name} to {video}")
-        write_video(motion, profile, video, width=width, height=height, markers=markers)
+        result["video_frames"] = write_video(
+            motion, profile, video, width=width, height=height, markers=markers, fps=video_fps
+        )
         result["video"] = str(video)
     out.result(
         result,

@@ -26,13 +26,16 @@ def write_video(
     distance: float = 3.2,
     on_frame: Callable[[int], None] | None = None,
     markers: np.ndarray | None = None,
+    fps: float = 25.0,
 ) -> int:
     """Replay ``motion`` (base pose + joints; locked joints at their profile values) to mp4.
 
     The camera follows the base at a fixed azimuth; ``markers (T, M, 3)`` (world, m) are
-    drawn as green dots (a policy's reference keypoints). Returns the number of frames
-    written.
-    The file is written next to ``path`` and renamed into place when complete.
+    drawn as green dots (a policy's reference keypoints). Every ``video_stride(motion.fps,
+    fps)``-th frame is rendered (a 50 Hz clip at 25 fps: every second one; rendering the
+    robot's meshes is what costs, about 8 frames/s on a CPU), in real time. Returns the
+    number of frames written. The file is written next to ``path`` and renamed into place
+    when complete.
     """
     import imageio.v2 as imageio
     import mujoco
@@ -46,14 +49,16 @@ def write_video(
     data = mujoco.MjData(model)
     camera = mujoco.MjvCamera()
     camera.distance, camera.elevation, camera.azimuth = distance, -12.0, azimuth
+    stride = video_stride(motion.fps, fps)
+    frames = range(0, motion.n_frames, stride)
     part = path.with_name(path.stem + ".part.mp4")
     path.parent.mkdir(parents=True, exist_ok=True)
     writer = imageio.get_writer(
-        part, fps=motion.fps, codec="libx264", quality=7, macro_block_size=8
+        part, fps=motion.fps / stride, codec="libx264", quality=7, macro_block_size=8
     )
     try:
         with mujoco.Renderer(model, height, width) as renderer:
-            for f in range(motion.n_frames):
+            for f in frames:
                 data.qpos[:] = index.qpos(
                     motion.base_pos[f], motion.base_quat[f], motion.joint_pos[f]
                 )
@@ -71,7 +76,14 @@ def write_video(
         raise
     writer.close()
     os.replace(part, path)
-    return motion.n_frames
+    return len(frames)
+
+
+def video_stride(motion_fps: float, video_fps: float) -> int:
+    """Frames of a ``motion_fps`` clip per video frame at (about) ``video_fps``."""
+    if video_fps <= 0:
+        raise InputError(f"--video-fps {video_fps}: expected a positive frame rate")
+    return max(1, round(motion_fps / video_fps))
 
 
 def _draw_markers(scene: object, points: np.ndarray) -> None:
