@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
@@ -21,6 +21,9 @@ from gmpctl.core.errors import InputError
 from gmpctl.core.motion import Motion
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.config import Randomization, TaskConfig
+
+if TYPE_CHECKING:
+    from gmpctl.locomotion.env import LocomotionEnv
 
 #: Frames a recording keeps at least (shorter ones, a fall at once, are dropped).
 MIN_FRAMES = 10
@@ -48,28 +51,38 @@ def _eval_task(art: Artifact) -> tuple[Any, TaskConfig]:
     return config, task
 
 
-def roll_out(
-    store: ArtifactStore, art: Artifact, commands: np.ndarray, *, seed: int = 0
-) -> list[Recording]:
-    """Roll the policy out under ``commands (N, T, 3)``: one environment per sequence."""
+def eval_env(store: ArtifactStore, art: Artifact, num_envs: int, *, seed: int = 0) -> LocomotionEnv:
+    """The task policy ``art`` was trained on, without randomisation or time-outs, with its
+    GMP reference (from the command artifact in its lineage) for ``num_envs`` environments."""
     from gmpctl.core.robot_profile import load_robot_profile
     from gmpctl.locomotion.env import LocomotionEnv
     from gmpctl.locomotion.reference import reference_from_artifact
-    from gmpctl.locomotion.stage import load_policy
 
-    if commands.ndim != 3 or commands.shape[2] != 3:
-        raise InputError(f"commands {commands.shape}: expected (N, T, 3)")
     config, task = _eval_task(art)
-    n, frames = commands.shape[0], commands.shape[1]
     reference = None
     if task.guidance == "gmp":
         parents = [i for i in art.manifest.inputs if i.kind == "command"]
         command_art = store.by_id(parents[0].id) if parents else None
         if command_art is None:
             raise InputError(f"{art.ref}: its command artifact is not in store {store.root}")
-        reference = reference_from_artifact(store, command_art, n)
+        reference = reference_from_artifact(store, command_art, num_envs)
     profile = load_robot_profile(config.profile)
-    env = LocomotionEnv(profile, task, num_envs=n, seed=seed, reference=reference, nthread=1)
+    return LocomotionEnv(
+        profile, task, num_envs=num_envs, seed=seed, reference=reference, nthread=1
+    )
+
+
+def roll_out(
+    store: ArtifactStore, art: Artifact, commands: np.ndarray, *, seed: int = 0
+) -> list[Recording]:
+    """Roll the policy out under ``commands (N, T, 3)``: one environment per sequence."""
+    from gmpctl.locomotion.stage import load_policy
+
+    if commands.ndim != 3 or commands.shape[2] != 3:
+        raise InputError(f"commands {commands.shape}: expected (N, T, 3)")
+    n, frames = commands.shape[0], commands.shape[1]
+    env = eval_env(store, art, n, seed=seed)
+    reference = env.reference
     policy = load_policy(art)
     cmd = torch.from_numpy(commands).float()
     env.command[:] = cmd[:, 0]

@@ -126,26 +126,13 @@ class ViewerSession:
     ) -> None:
         import mujoco
 
-        from gmpctl.core.robot_profile import load_robot_profile
-        from gmpctl.locomotion.env import LocomotionEnv
-        from gmpctl.locomotion.reference import reference_from_artifact
-        from gmpctl.locomotion.rollout import _eval_task
+        from gmpctl.locomotion.rollout import eval_env
         from gmpctl.locomotion.stage import load_policy
 
         self._mujoco = mujoco
-        config, task = _eval_task(art)
         self.policy = load_policy(art)
-        reference = None
-        if task.guidance == "gmp":
-            parents = [i for i in art.manifest.inputs if i.kind == "command"]
-            command_art = store.by_id(parents[0].id) if parents else None
-            if command_art is None:
-                raise InputError(f"{art.ref}: its command artifact is not in store {store.root}")
-            reference = reference_from_artifact(store, command_art, 1)
-        profile = load_robot_profile(config.profile)
-        self.env = LocomotionEnv(
-            profile, task, num_envs=1, seed=seed, reference=reference, nthread=1
-        )
+        self.env = eval_env(store, art, 1, seed=seed)
+        task = self.env.config
         self.keys = KeyboardCommand.from_config(task.commands, initial)
         self.dt = float(self.env.dt)
         # the display's own model: the viewer's UI may change its options
