@@ -28,11 +28,8 @@ def scene() -> Scene:
 def make(
     scene: Scene, profile: RobotProfile = PROFILE, reference: object = None, **task: object
 ) -> LocomotionEnv:
-    config = TaskConfig(
-        guidance="gmp" if reference is not None else "none",
-        randomization=Randomization.off(),
-        **task,
-    )
+    task.setdefault("guidance", "gmp" if reference is not None else "none")
+    config = TaskConfig(randomization=Randomization.off(), **task)  # type: ignore[arg-type]
     return LocomotionEnv(
         profile, config, num_envs=2, seed=0, reference=reference, scene=scene, nthread=1
     )
@@ -74,7 +71,7 @@ def test_joint_and_action_penalties(scene: Scene) -> None:
     env.last_actions = torch.full((2, J), 0.2)
     env.last_last_actions = torch.full((2, J), -0.3)
     t = env.rewards()
-    assert t["dof_deviation"][1] == pytest.approx(-0.1 * 0.1 * J, rel=1e-4)
+    assert t["dof_deviation"][1] == pytest.approx(-0.1 * 0.1**2 * J, rel=1e-3)  # squared
     assert t["dof_vel"][1] == pytest.approx(-5e-4 * J, rel=1e-4)
     assert t["dof_acc"][1] == pytest.approx(-2e-8 * J * (1.0 / 0.02) ** 2, rel=1e-4)
     assert t["action_rate"][0] == pytest.approx(-0.01 * J * 0.3**2, rel=1e-4)
@@ -85,16 +82,41 @@ def test_feet_air_time_and_no_fly(scene: Scene) -> None:
     env = make(scene)
     place(env, *standing(env))
     env.command[:] = torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
-    env.air_time = torch.tensor([[0.7, 0.0], [0.7, 0.0]])
+    env.air_time = torch.tensor([[0.7, 0.0], [0.3, 0.0]])
+    env.seen_contact = torch.ones(2, 2, dtype=torch.bool)
     env.last_contact = torch.zeros(2, 2, dtype=torch.bool)
     env.contact = torch.ones(2, 2, dtype=torch.bool)
     t = env.rewards()
-    assert t["feet_air_time"][0] == pytest.approx(20.0 * (0.7 - 0.5), rel=1e-5)
+    # G1 profile: min(T_air, cap 0.4) - target 0.25, weight 20
+    assert t["feet_air_time"][0] == pytest.approx(20.0 * (0.4 - 0.25), rel=1e-5)
     assert t["feet_air_time"][1] == 0.0  # standing command: no stepping reward
-    assert t["no_fly"].tolist() == pytest.approx([0.8, 0.8])
+    # support: single support pays while moving, double support while standing
+    assert t["no_fly"].tolist() == pytest.approx([0.0, 0.8])
+    env.contact = torch.tensor([[True, False], [True, False]])
+    t = env.rewards()
+    assert t["no_fly"].tolist() == pytest.approx([0.8, 0.0])
     env.contact = torch.zeros(2, 2, dtype=torch.bool)
     t = env.rewards()
     assert t["no_fly"].tolist() == [0.0, 0.0] and t["feet_air_time"].tolist() == [0.0, 0.0]
+
+
+def test_air_time_contact_filter_and_spurious_touchdowns(scene: Scene) -> None:
+    env = make(scene)
+    place(env, *standing(env))
+    env.command[:] = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    env.air_time = torch.tensor([[0.02, 0.0], [0.3, 0.0]])
+    env.last_contact = torch.zeros(2, 2, dtype=torch.bool)
+    env.contact = torch.tensor([[True, True], [True, True]])
+    # env 0: a one-step flicker after a real contact costs; env 1: a foot never seen on
+    # the floor since the reset (it started 1 mm up) earns nothing at its first touchdown
+    env.seen_contact = torch.tensor([[True, True], [False, False]])
+    t = env.rewards()
+    assert t["feet_air_time"][0] == pytest.approx(20.0 * (0.02 - 0.25), rel=1e-5)
+    assert t["feet_air_time"][1] == 0.0
+    # a contact lost for one step still counts as contact (filter: now or last step)
+    env.contact = torch.zeros(2, 2, dtype=torch.bool)
+    env.last_contact = torch.tensor([[True, False], [True, False]])
+    assert env.rewards()["no_fly"].tolist() == pytest.approx([0.8, 0.8])
 
 
 def test_angular_velocity_tracking(scene: Scene) -> None:
@@ -173,7 +195,7 @@ def test_reference_is_re_anchored_to_the_robot_at_a_reset(
     torch.testing.assert_close(env.ref_next[0], ref.state[0])
 
 
-@pytest.mark.parametrize("anchor", ["continuous", "reset"])
+@pytest.mark.parametrize("anchor", ["continuous", "reset", "drift"])
 def test_reference_follows_the_anchor_mode_between_resets(
     scene: Scene, command_store: tuple[ArtifactStore, Artifact], anchor: str
 ) -> None:
@@ -191,3 +213,62 @@ def test_reference_follows_the_anchor_mode_between_resets(
         start = before
     expected = ref.model.decode(ref.encoder(env.command, start), start)
     torch.testing.assert_close(ref.state, expected, rtol=1e-5, atol=1e-5)
+
+
+def test_drift_anchor_re_anchors_only_the_robots_that_drifted(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+    ref = reference_from_artifact(store, command, 2)
+    env = make(scene, reference=ref, anchor="drift", reanchor_error=0.5)
+    env.step(torch.zeros(2, J))
+    far = ref.raw().clone()
+    far[1, ref.layout.slices["q"]] += 0.3  # env 1: 0.3 * sqrt(21) = 1.37 rad away
+    ref.anchor(torch.arange(2), far)
+    before = ref.state.clone()
+    keypoints = env.keypoints.clone()
+    env.step(torch.zeros(2, J))
+    kv = (env.keypoints - keypoints) / env.dt
+    start = torch.stack((before[0], ref.normalise(env.features(kv))[1]))
+    expected = ref.model.decode(ref.encoder(env.command, start), start)
+    torch.testing.assert_close(ref.state, expected, rtol=1e-5, atol=1e-5)
+
+
+def test_gait_terms_pay_for_stepping_with_the_clock(scene: Scene) -> None:
+    env = make(scene, guidance="clock")
+    place(env, *standing(env))
+    env.command[:] = torch.tensor([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    env.episode_length_buf[:] = 19  # after this step t = 0.4 s: clock phase 0.5
+    env.contact = torch.ones(2, 2, dtype=torch.bool)  # both feet down
+    env.last_contact = env.contact.clone()
+    t = env.rewards()
+    g = PROFILE.rewards.gait
+    # env 0 (moving): left at phase 0.5 (< 0.55: stance), right at 0.0 (stance); the robot
+    # stands on both feet -> full match
+    assert t["gait_contact"][0] == pytest.approx(g.contact_match.weight)
+    # env 1 (standing command): both feet down, heights 0 -> full match, height kernel ~1
+    assert t["gait_contact"][1] == pytest.approx(g.contact_match.weight)
+    assert t["gait_foot_height"][1] == pytest.approx(g.foot_height.weight, rel=0.05)
+    env.episode_length_buf[:] = 29  # t = 0.6 s: left at phase 0.75, in swing
+    t = env.rewards()
+    assert t["gait_contact"][0] == pytest.approx(0.5 * g.contact_match.weight)
+    h = env.foot_heights()[0]
+    apex = 0.08 * math.sin(math.pi * (0.75 - 0.55) / 0.45)
+    expected = math.exp(-((h[0] - apex) ** 2 + h[1] ** 2) / 0.0025)
+    assert t["gait_foot_height"][0] == pytest.approx(g.foot_height.weight * expected, rel=1e-3)
+    obs = env.observations()["policy"]
+    assert obs.shape[1] == sum(size for _, size in env.obs_layout.policy)
+
+
+def test_curriculum_widens_the_forward_range_when_tracking_is_good(scene: Scene) -> None:
+    env = make(scene, curriculum_vx_start=0.5)
+    assert env.vx_max == 0.5 and env.commands_now().vx == (0.0, 0.5)
+    env.episode_length_buf[:] = 100
+    env.lin_kernel_sum[:] = 50.0  # mean kernel 0.5 < 0.7: stays
+    env._update_curriculum(torch.arange(2))
+    assert env.vx_max == 0.5
+    env.lin_kernel_sum[:] = 90.0  # 0.9 > 0.7: widens by 0.1
+    env._update_curriculum(torch.arange(2))
+    assert env.vx_max == pytest.approx(0.6)
+    env.load_curriculum_state({"vx_max": 1.5})
+    assert env.commands_now() == env.config.commands

@@ -16,8 +16,8 @@ from gmpctl.core.device import check_device_spec
 from gmpctl.core.errors import InputError
 from gmpctl.core.refs import REF_HELP
 
-_GUIDANCE = ("gmp", "none", "amp")
-_ANCHORS = ("reset", "continuous")
+_GUIDANCE = ("gmp", "none", "amp", "clock")
+_ANCHORS = ("drift", "reset", "continuous")
 
 
 def train(
@@ -30,8 +30,34 @@ def train(
         ),
     ] = None,
     guidance: Annotated[
-        str, typer.Option("--guidance", help="gmp (the paper's), none (pure RL) or amp.")
+        str,
+        typer.Option(
+            "--guidance",
+            help="gmp (the paper's), none (pure RL), amp, or clock (pure RL with a fixed "
+            "gait clock and its phase rewards).",
+        ),
     ] = "gmp",
+    no_gait: Annotated[
+        bool,
+        typer.Option(
+            "--no-gait",
+            help="Ablation: no gait rewards or gait observation (the stepping signal from the "
+            "reference's foot contacts, or the clock's).",
+        ),
+    ] = False,
+    start_from_motion: Annotated[
+        float,
+        typer.Option(
+            "--start-from-motion",
+            min=0.0,
+            max=1.0,
+            help="Share of episodes that start mid-stride from frames of the training motion.",
+        ),
+    ] = 0.5,
+    no_curriculum: Annotated[
+        bool,
+        typer.Option("--no-curriculum", help="The full forward-command range from the start."),
+    ] = False,
     max_iterations: Annotated[
         int, typer.Option("--max-iterations", min=1, help="PPO iterations.")
     ] = 1500,
@@ -50,11 +76,12 @@ def train(
         str,
         typer.Option(
             "--anchor",
-            help="continuous: the reference is re-anchored to the robot every step (learns "
-            "balance about twice as fast, measured); reset: it rolls out on its own, "
-            "re-anchored at resets.",
+            help="drift: the reference rolls out on its own, re-anchored to the robot at "
+            "resets and when the robot's joints are more than 1 rad away; continuous: "
+            "re-anchored every step (one frame ahead of the robot: pays for standing); "
+            "reset: re-anchored at resets only.",
         ),
-    ] = "continuous",
+    ] = "drift",
     no_randomization: Annotated[
         bool,
         typer.Option(
@@ -102,6 +129,9 @@ def train(
         guidance=guidance,  # type: ignore[arg-type]
         r_dof=not no_r_dof,
         r_keypos=not no_r_keypos,
+        gait=not no_gait,
+        start_from_motion=start_from_motion,
+        command_curriculum=not no_curriculum,
         anchor=anchor,  # type: ignore[arg-type]
         commands=CommandConfig.from_profile("unitree_g1"),
         randomization=Randomization.off() if no_randomization else Randomization(),

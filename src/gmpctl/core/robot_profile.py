@@ -282,16 +282,35 @@ class RegularizationRewards(_Strict):
         description="Penalty on the second difference of the actions squared."
     )
     dof_deviation: RewardTerm = Field(
-        description="Penalty on the sum of |q - q_default| over the active joints."
+        description="Penalty on the sum of (q - q_default)^2 over the active joints (the paper's)."
     )
     feet_air_time: RewardTerm = Field(
-        description="Reward on feet air time minus `rewards.feet_air_time_target` at touchdown."
+        description="Reward at a (contact-filtered) touchdown while commanded to move: "
+        "min(T_air, `rewards.feet_air_time_cap`) - `rewards.feet_air_time_target`."
     )
-    no_fly: RewardTerm = Field(description="Reward while at least one foot touches the floor.")
+    no_fly: RewardTerm = Field(
+        description="Reward for a support pattern: exactly one foot on the floor while "
+        "commanded to move (single support), both while commanded to stand."
+    )
     self_collision: RewardTerm = Field(
         description="Penalty per contact between two of the robot's own bodies."
     )
     termination: RewardTerm = Field(description="Reward on early termination (not timeout).")
+
+
+class GaitRewards(_Strict):
+    """Rewards for stepping when and where the gait source steps (the prior's reference,
+    or a fixed clock for the baseline): :mod:`gmpctl.locomotion.gait`."""
+
+    contact_match: RewardTerm = Field(
+        default=RewardTerm(weight=0.0),
+        description="Fraction of feet whose (filtered) floor contact equals the gait's.",
+    )
+    foot_height: RewardTerm = Field(
+        default=RewardTerm(weight=0.0, sigma=0.0025),
+        description="exp(-sum_f (h_f - h_ref_f)^2 / sigma): sole heights above the floor "
+        "against the gait's (m^2).",
+    )
 
 
 class GuidanceRewards(_Strict):
@@ -309,9 +328,17 @@ class Rewards(_Strict):
     feet_air_time_target: float = Field(
         ge=0, description="Air time in s subtracted in the feet_air_time term."
     )
+    feet_air_time_cap: float | None = Field(
+        default=None,
+        gt=0,
+        description="Air time in s beyond which a swing earns no more (None: no cap).",
+    )
     task: TaskRewards = Field(description="Command-following rewards.")
     regularization: RegularizationRewards = Field(description="Stability and smoothness terms.")
     guidance: GuidanceRewards = Field(description="Motion-prior guidance rewards.")
+    gait: GaitRewards = Field(
+        default_factory=GaitRewards, description="Stepping with the gait source."
+    )
 
 
 class Contacts(_Strict):

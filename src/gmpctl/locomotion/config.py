@@ -8,8 +8,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from gmpctl.command.commands import CommandConfig
 
-Guidance = Literal["gmp", "none", "amp"]
-Anchor = Literal["reset", "continuous"]
+Guidance = Literal["gmp", "none", "amp", "clock"]
+Anchor = Literal["reset", "continuous", "drift"]
 
 
 class _Model(BaseModel):
@@ -48,15 +48,49 @@ class TaskConfig(_Model):
     """The environment: episodes, termination, guidance, commands, randomisation."""
 
     episode_s: float = Field(default=20.0, gt=0, description="Episode length (time-out), s.")
-    guidance: Guidance = Field(default="gmp", description="gmp, none (pure RL) or amp.")
+    guidance: Guidance = Field(
+        default="gmp",
+        description="gmp (the prior's reference), none (pure RL), amp, or clock (pure RL "
+        "with a fixed gait clock and its phase rewards: the practitioners' baseline).",
+    )
+    gait: bool = Field(
+        default=True,
+        description="Gait rewards (profile rewards.gait) and the gait observation block from "
+        "the gait source: the GMP reference's foot contacts and heights (gmp) or the clock "
+        "(clock). Off: the ablation (gmp) or no effect (none, amp).",
+    )
     r_dof: bool = Field(default=True, description="The joint-angle guidance term (ablation).")
     r_keypos: bool = Field(default=True, description="The keypoint guidance term (ablation).")
     anchor: Anchor = Field(
-        default="continuous",
-        description="continuous (default): the reference is re-anchored to the robot's "
-        "measured state every step, m_{t+1} = f(c, m_t) of the robot's own m_t; reset: it "
-        "rolls out from its own output and is re-anchored only at resets. Measured on G1: "
-        "continuous reaches 15 s episodes in about 2.2 M steps, reset in more than 4 M.",
+        default="drift",
+        description="drift (default): the reference rolls out from its own output and is "
+        "re-anchored to the robot's measured state at resets and whenever the robot's "
+        "joints are farther than reanchor_error from it; continuous: re-anchored every "
+        "step, m_{t+1} = f(c, m_t) of the robot's own m_t (a reference one frame ahead of "
+        "wherever the robot is, which pays for standing); reset: re-anchored at resets only.",
+    )
+    reanchor_error: float = Field(
+        default=1.0,
+        gt=0,
+        description="drift anchor: joint-angle distance (rad, L2) that re-anchors.",
+    )
+    start_from_motion: float = Field(
+        default=0.5,
+        ge=0,
+        le=1,
+        description="Share of episodes that start from a random frame of the motion the "
+        "prior was trained on (mid-stride, with its velocities and its stride-level "
+        "velocity as the first command); the rest start from the default pose.",
+    )
+    command_curriculum: bool = Field(
+        default=True,
+        description="Widen the forward-command range as tracking improves: the upper bound "
+        "starts at curriculum_vx_start and rises by 0.1 m/s whenever the finished episodes' "
+        "mean linear-tracking kernel exceeds curriculum_threshold.",
+    )
+    curriculum_vx_start: float = Field(default=0.6, gt=0, description="First upper vx bound.")
+    curriculum_threshold: float = Field(
+        default=0.7, gt=0, le=1, description="Mean tracking kernel (0..1) that widens the range."
     )
     min_base_height: float = Field(
         default=0.45, gt=0, description="A base below this height (m) is a fall."

@@ -41,12 +41,20 @@ from tensordict import TensorDict
 
 from gmpctl.command.commands import sample_commands, sample_intervals
 from gmpctl.core.robot_profile import RobotProfile
+from gmpctl.locomotion import gait
 from gmpctl.locomotion.amp import amp_observation
 from gmpctl.locomotion.backend import MujocoBatchBackend, PhysicsBackend
 from gmpctl.locomotion.config import TaskConfig
-from gmpctl.locomotion.frames import quat_rotate, quat_rotate_inverse, robot_features, yaw
+from gmpctl.locomotion.frames import (
+    into_heading,
+    quat_rotate,
+    quat_rotate_inverse,
+    robot_features,
+    yaw,
+)
 from gmpctl.locomotion.reference import ReferenceGenerator
 from gmpctl.locomotion.scene import Scene, build_scene
+from gmpctl.locomotion.start import StartStates
 
 #: Observation scales (legged_gym's) and noise amplitudes (uniform, before scaling).
 ANG_VEL_SCALE, DOF_VEL_SCALE, LIN_VEL_SCALE = 0.25, 0.05, 2.0
@@ -79,6 +87,7 @@ class LocomotionEnv(VecEnv):
         scene: Scene | None = None,
         nthread: int | None = None,
         device: str = "cpu",
+        starts: StartStates | None = None,
     ) -> None:
         if config.guidance == "gmp" and reference is None:
             raise ValueError("gmp guidance needs a reference generator")
@@ -86,6 +95,12 @@ class LocomotionEnv(VecEnv):
         self.scene = scene or build_scene(profile)
         self.backend = backend or MujocoBatchBackend(self.scene.model, num_envs, nthread)
         self.reference = reference if config.guidance == "gmp" else None
+        self.starts = starts if config.start_from_motion > 0 else None
+        self.gait_source: str | None = None
+        if config.gait and config.guidance == "gmp":
+            self.gait_source = "reference"
+        elif config.gait and config.guidance == "clock":
+            self.gait_source = "clock"
         idx = self.scene.index
         self.idx = idx
         self.num_envs = num_envs
@@ -107,12 +122,25 @@ class LocomotionEnv(VecEnv):
         self.bq, self.bv = idx.base_qpos_adr, idx.base_dof_adr
         self.init_qpos = np.asarray(self.scene.model.key_qpos[0], dtype=np.float64)
         self.cmd_scale = config.commands.scale
+        feet = (profile.feet.left, profile.feet.right)
+        self.foot_key = (
+            idx.keypoint_names.index(feet[0].keypoint),
+            idx.keypoint_names.index(feet[1].keypoint),
+        )
+        self.sole = torch.tensor([f.sole_height for f in feet])
+        cc = config.commands
+        self.vx_max = (
+            min(config.curriculum_vx_start, cc.vx[1]) if config.command_curriculum else cc.vx[1]
+        )
+        self._curriculum = (0.0, 0)
+        self.lin_kernel_sum = torch.zeros(num_envs)
         self._init_randomization()
         n, j = num_envs, self.num_actions
         z = lambda *s: torch.zeros(*s)  # noqa: E731
         self.actions, self.last_actions, self.last_last_actions = z(n, j), z(n, j), z(n, j)
         self.last_dof_vel = z(n, j)
         self.air_time, self.last_contact = z(n, 2), torch.zeros(n, 2, dtype=torch.bool)
+        self.seen_contact = torch.zeros(n, 2, dtype=torch.bool)
         self.command = z(n, 3)
         self.to_resample = torch.zeros(n, dtype=torch.long)
         self.to_push = torch.zeros(n, dtype=torch.long)
@@ -227,6 +255,23 @@ class LocomotionEnv(VecEnv):
         qpos[:, self.bq + 3] = np.cos(heading / 2)
         qpos[:, self.bq + 6] = np.sin(heading / 2)
         qvel = np.zeros((n, self.backend.qvel().shape[1]))
+        from_motion = np.zeros(n, dtype=bool)
+        if self.starts is not None:
+            from_motion = self.rng.random(n) < self.config.start_from_motion
+        k = int(from_motion.sum())
+        start_feats = start_cmd = None
+        if k:
+            assert self.starts is not None
+            h, quat, joints, lin, ang, jvel, start_feats, start_cmd = self.starts.sample(
+                self.rng, k, heading[from_motion]
+            )
+            rows = np.flatnonzero(from_motion)
+            qpos[rows, self.bq + 2] = h
+            qpos[rows, self.bq + 3 : self.bq + 7] = quat
+            qpos[np.ix_(rows, self.q_adr)] = joints
+            qvel[rows, self.bv : self.bv + 3] = lin
+            qvel[rows, self.bv + 3 : self.bv + 6] = ang
+            qvel[np.ix_(rows, self.v_adr)] = jvel
         self.backend.reset(ids_np, qpos, qvel)
         self._read()
         for buf in (
@@ -237,16 +282,74 @@ class LocomotionEnv(VecEnv):
             self.air_time,
         ):
             buf[ids] = 0.0
-        self.last_contact[ids] = False
+        self.last_contact[ids] = self.contact[ids]
+        self.seen_contact[ids] = False
         self.episode_length_buf[ids] = 0
+        self.lin_kernel_sum[ids] = 0.0
         self.prev_keypoints[ids] = self.keypoints[ids]
-        cc = self.config.commands
+        cc = self.commands_now()
         self.command[ids] = sample_commands(cc, n, self.generator)
+        motion_ids = torch.from_numpy(from_motion)
+        if start_cmd is not None:
+            self.command[ids[motion_ids]] = torch.from_numpy(start_cmd).float()
         self.to_resample[ids] = sample_intervals(cc, n, 1 / self.dt, self.generator)
         self.to_push[ids] = self._push_intervals(n)
         if self.reference is not None:
-            self.reference.anchor(ids, self.features()[ids])
+            feats = self.features()[ids]
+            if start_feats is not None:
+                feats[motion_ids] = torch.from_numpy(start_feats).float()
+            self.reference.anchor(ids, feats)
             self.ref_next[ids] = self.reference.advance_some(ids, self.command[ids])
+
+    def commands_now(self) -> Any:
+        """The command ranges drawn from now (the forward range narrowed by the curriculum)."""
+        cc = self.config.commands
+        if self.vx_max >= cc.vx[1]:
+            return cc
+        return cc.model_copy(update={"vx": (cc.vx[0], max(cc.vx[0], self.vx_max))})
+
+    def curriculum_state(self) -> dict[str, float]:
+        """What a resumed run needs to continue the curriculum."""
+        return {"vx_max": float(self.vx_max)}
+
+    def load_curriculum_state(self, state: dict[str, float] | None) -> None:
+        if state and "vx_max" in state:
+            self.vx_max = float(state["vx_max"])
+
+    def _update_curriculum(self, done_ids: torch.Tensor) -> None:
+        """Accumulate finished episodes' mean tracking kernel; widen the range when good."""
+        if not self.config.command_curriculum or done_ids.numel() == 0:
+            return
+        if self.vx_max >= self.config.commands.vx[1]:
+            return
+        steps = self.episode_length_buf[done_ids].float().clamp(min=1)
+        mean = (self.lin_kernel_sum[done_ids] / steps).sum()
+        total, count = self._curriculum
+        total, count = total + float(mean), count + int(done_ids.numel())
+        if count >= max(1, self.num_envs // 2):
+            if total / count > self.config.curriculum_threshold:
+                self.vx_max = min(self.vx_max + 0.1, self.config.commands.vx[1])
+            total, count = 0.0, 0
+        self._curriculum = (total, count)
+
+    # ------------------------------------------------------------------ gait
+
+    def foot_heights(self) -> torch.Tensor:
+        """``(B, 2)`` sole heights of the robot's feet above the floor."""
+        return self.keypoints[:, list(self.foot_key), 2] - self.sole
+
+    def gait_targets(self, raw_reference: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
+        """The gait source's contacts and sole heights for the step being taken."""
+        if self.gait_source == "reference":
+            assert self.reference is not None and raw_reference is not None
+            return gait.reference_gait(
+                self.reference.layout, raw_reference, self.foot_key, self.sole
+            )
+        t = (self.episode_length_buf + 1).float() * self.dt
+        return gait.clock_gait(t, self._moving())
+
+    def _moving(self) -> torch.Tensor:
+        return (self.command[:, :2].norm(dim=1) > 0.1) | (self.command[:, 2].abs() > 0.1)
 
     def _push_intervals(self, n: int) -> torch.Tensor:
         mean = self.config.randomization.push_interval_s / self.dt
@@ -266,6 +369,10 @@ class LocomotionEnv(VecEnv):
         ]
         if self.reference is not None:
             policy.append(("reference_next", self.reference.layout.dim))
+        if self.gait_source is not None:
+            policy.append(("gait", 4))
+        if self.gait_source == "clock":
+            policy.append(("clock_phase", 2))
         critic = [
             *policy,
             ("base_lin_vel", 3),
@@ -304,6 +411,16 @@ class LocomotionEnv(VecEnv):
         if self.reference is not None:
             clean.append(self.ref_next)
             noisy.append(self.ref_next)
+        if self.gait_source is not None:
+            raw = self.reference.raw() if self.reference is not None else None
+            contact, height = self.gait_targets(raw)
+            block = [contact.float(), height / gait.CLOCK_SWING_HEIGHT]
+            if self.gait_source == "clock":
+                phase = gait.clock_phase((self.episode_length_buf + 1).float() * self.dt)
+                angle = 2 * math.pi * phase
+                block.append(torch.stack((torch.sin(angle), torch.cos(angle)), dim=1))
+            clean.append(torch.cat(block, dim=1))
+            noisy.append(clean[-1])
         lin_vel_b = quat_rotate_inverse(self.base_quat, self.lin_vel_w)
         privileged = [
             lin_vel_b * LIN_VEL_SCALE,
@@ -330,15 +447,20 @@ class LocomotionEnv(VecEnv):
         rw = self.profile.rewards
         task, reg, guid = rw.task, rw.regularization, rw.guidance
         heading = yaw(self.base_quat)
-        from gmpctl.locomotion.frames import into_heading
-
         v_h = into_heading(self.lin_vel_w, heading)
         w_z = self.ang_vel_w[:, 2]
         err_lin = ((v_h[:, :2] - self.command[:, :2]) ** 2).sum(dim=1)
         err_yaw = (w_z - self.command[:, 2]) ** 2
-        first_contact = (self.air_time > 0) & self.contact & ~self.last_contact
-        moving = (self.command[:, :2].norm(dim=1) > 0.1).float()
-        air = ((self.air_time - rw.feet_air_time_target) * first_contact).sum(dim=1) * moving
+        contact = self.contact | self.last_contact  # legged_gym's contact filter
+        first_contact = (self.air_time > 0) & contact & self.seen_contact
+        moving = self._moving()
+        air_time = self.air_time
+        if rw.feet_air_time_cap is not None:
+            air_time = air_time.clamp(max=rw.feet_air_time_cap)
+        air = ((air_time - rw.feet_air_time_target) * first_contact).sum(dim=1) * moving
+        on_floor = contact.sum(dim=1)
+        support = torch.where(moving, on_floor == 1, on_floor == 2).float()
+        self._lin_kernel = torch.exp(-err_lin / float(task.lin_vel_tracking.sigma or 1.0))
         terms = {
             "lin_vel_tracking": task.lin_vel_tracking.weight
             * torch.exp(-err_lin / float(task.lin_vel_tracking.sigma or 1.0)),
@@ -356,11 +478,21 @@ class LocomotionEnv(VecEnv):
             "action_smoothness": reg.action_smoothness.weight
             * ((self.actions - 2 * self.last_actions + self.last_last_actions) ** 2).sum(dim=1),
             "dof_deviation": reg.dof_deviation.weight
-            * (self.dof_pos - self.q_default).abs().sum(dim=1),
+            * ((self.dof_pos - self.q_default) ** 2).sum(dim=1),
             "feet_air_time": reg.feet_air_time.weight * air,
-            "no_fly": reg.no_fly.weight * self.contact.any(dim=1).float(),
+            "no_fly": reg.no_fly.weight * support,
             "self_collision": reg.self_collision.weight * self.self_contacts,
         }
+        if self.gait_source is not None:
+            g = rw.gait
+            raw = self.reference.raw() if self.reference is not None else None
+            ref_contact, ref_height = self.gait_targets(raw)
+            terms["gait_contact"] = g.contact_match.weight * gait.contact_match(
+                contact, ref_contact
+            )
+            terms["gait_foot_height"] = g.foot_height.weight * gait.foot_height_kernel(
+                self.foot_heights(), ref_height, float(g.foot_height.sigma or 1.0)
+            )
         if self.reference is not None:
             ref = self.reference.raw()
             s = self.reference.layout.slices
@@ -402,9 +534,12 @@ class LocomotionEnv(VecEnv):
         self.backend.step(self.decimation)
         self.physics_seconds += time.perf_counter() - began
         self._read()
-        self.air_time += self.dt
+        self.air_time += self.dt * self.seen_contact
         terms = self.rewards()
-        self.air_time *= ~self.contact
+        self.lin_kernel_sum += self._lin_kernel
+        filtered = self.contact | self.last_contact
+        self.seen_contact |= filtered
+        self.air_time *= ~filtered
         self.last_contact = self.contact
         up_z = -self.gravity_b[:, 2]
         fell = (
@@ -434,13 +569,23 @@ class LocomotionEnv(VecEnv):
         done_ids = dones.nonzero().flatten()
         if done_ids.numel():
             log["/episode/length_s"] = self.episode_length_buf[done_ids].float().mean() * self.dt
+        self._update_curriculum(done_ids)
         self.reset_envs(done_ids)
         self._resample_and_push()
         if self.reference is not None:
-            if self.config.anchor == "continuous":
-                live = (~dones).nonzero().flatten()
+            live = (~dones).nonzero().flatten()
+            anchor = self.config.anchor
+            if anchor == "drift":
+                q_ref = self.reference.raw()[live][:, self.reference.layout.slices["q"]]
+                far = (self.dof_pos[live] - q_ref).norm(dim=1) > self.config.reanchor_error
+                log["/reference/reanchor_rate"] = far.float().mean()
+                live_far = live[far]
+                self.reference.anchor(live_far, self.features(kv)[live_far])
+            elif anchor == "continuous":
                 self.reference.anchor(live, self.features(kv)[live])
-            self.ref_next = self.reference.advance(self.command)
+            # reset environments were anchored and advanced one frame in reset_envs
+            self.ref_next[live] = self.reference.advance_some(live, self.command[live])
+        log["/curriculum/vx_max"] = torch.tensor(self.vx_max)
         for key, value in log.items():
             total, count = self.log_sums.get(key, (0.0, 0))
             self.log_sums[key] = (total + float(value), count + 1)
@@ -454,15 +599,13 @@ class LocomotionEnv(VecEnv):
         return out
 
     def _heading_velocity(self) -> torch.Tensor:
-        from gmpctl.locomotion.frames import into_heading
-
         return into_heading(self.lin_vel_w, yaw(self.base_quat))
 
     def _resample_and_push(self) -> None:
         self.to_resample -= 1
         due = (self.to_resample <= 0).nonzero().flatten()
         if due.numel():
-            cc = self.config.commands
+            cc = self.commands_now()
             self.command[due] = sample_commands(cc, int(due.numel()), self.generator)
             self.to_resample[due] = sample_intervals(
                 cc, int(due.numel()), 1 / self.dt, self.generator

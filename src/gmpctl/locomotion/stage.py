@@ -27,7 +27,7 @@ from gmpctl.locomotion.train import AmpData, PPOSettings, train_policy
 
 STAGE = "train"
 #: Bump when the algorithm changes what it outputs for the same config.
-STAGE_VERSION = 1
+STAGE_VERSION = 2
 RUNS_DIR = "runs"
 
 
@@ -92,6 +92,7 @@ def run_train(
         if config.task.guidance == "gmp"
         else None
     )
+    starts = start_states_of(store, command, profile) if config.task.start_from_motion else None
     env = LocomotionEnv(
         profile,
         config.task,
@@ -100,6 +101,7 @@ def run_train(
         reference=reference,
         nthread=config.threads or None,
         device=device,
+        starts=starts,
     )
     amp = amp_data(store, command, profile, run_dir) if config.task.guidance == "amp" else None
     runner, history, resumed = train_policy(
@@ -134,18 +136,38 @@ def run_train(
     return draft.artifact, False
 
 
-def amp_data(store: ArtifactStore, command: Artifact, profile: Any, run_dir: Path) -> AmpData:
-    """The AMP baseline's expert data: the clips the command's prior was trained on."""
+def _train_motions(store: ArtifactStore, command: Artifact) -> dict[str, Any]:
+    """The clips the command's prior was trained on (the motion at the lineage's root)."""
     from gmpctl.core.motion_artifact import load_motions
     from gmpctl.evaluate.evaluable import lineage_motion
-    from gmpctl.locomotion.amp import DATA_DIR, write_dataset
 
     motion = lineage_motion(store, command)
     if motion is None:
-        raise InputError(f"{command.ref}: no motion artifact in its lineage for the AMP data")
+        raise InputError(f"{command.ref}: no motion artifact in its lineage")
     priors = [store.by_id(i.id) for i in command.manifest.inputs if i.kind == "prior"]
     clips = priors[0].manifest.config.get("train_clips") if priors and priors[0] else None
-    motions = load_motions(motion, list(clips) if clips else None)
+    return load_motions(motion, list(clips) if clips else None)
+
+
+def start_states_of(store: ArtifactStore, command: Artifact, profile: Any) -> Any:
+    """Episode start states from the clips the command's prior was trained on."""
+    from gmpctl.command.commands import CommandConfig
+    from gmpctl.locomotion.start import start_states
+
+    cc = CommandConfig.from_profile(profile.name)
+    return start_states(
+        _train_motions(store, command),
+        tuple(profile.joints.active),
+        cc.low.double().numpy(),
+        cc.high.double().numpy(),
+    )
+
+
+def amp_data(store: ArtifactStore, command: Artifact, profile: Any, run_dir: Path) -> AmpData:
+    """The AMP baseline's expert data: the clips the command's prior was trained on."""
+    from gmpctl.locomotion.amp import DATA_DIR, write_dataset
+
+    motions = _train_motions(store, command)
     names = list(profile.joints.active)
     datasets = write_dataset(motions, names, run_dir / DATA_DIR)
     guidance = profile.rewards.guidance

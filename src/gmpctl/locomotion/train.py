@@ -133,6 +133,7 @@ def train_policy(
         if resume and path.is_file():
             infos = runner.load(str(path), map_location=device)
             done, history = int(infos["iterations"]), list(infos["history"])
+            env.load_curriculum_state(infos.get("env"))
         resumed_from = done
         began_all = time.perf_counter() - (history[-1]["wall_s"] if history else 0.0)
         while done < config.max_iterations:
@@ -148,7 +149,8 @@ def train_policy(
             record["wall_s"] = time.perf_counter() - began_all
             history.append(record)
             if getattr(runner, "gpu_global_rank", 0) == 0:
-                runner.save(str(path), infos={"iterations": done, "history": history})
+                infos = {"iterations": done, "history": history, "env": env.curriculum_state()}
+                runner.save(str(path), infos=infos)
             if on_chunk is not None:
                 on_chunk(done, record)
     log.close()

@@ -1,0 +1,85 @@
+"""Gait sources: when and how high each foot should be off the floor, per environment.
+
+The task pays for stepping when and where a *gait source* steps (profile
+``rewards.gait``) and shows the source's next targets to the policy (observation block
+``gait``):
+
+* ``reference`` (GMP): the foot contacts and sole heights of the prior's own reference
+  frame, read off its keypoints (:func:`reference_gait`). The gait is the prior's: its
+  stride, its timing, its swing height; nothing is hand-made.
+* ``clock`` (the practitioners' baseline, unitree_rl_gym's G1 setup): a fixed-period
+  alternating clock (:func:`clock_gait`) with a sine-shaped swing height.
+
+Both give ``contact (B, 2)`` (bool, left then right) and ``height (B, 2)`` (m of sole
+above the floor).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from gmpctl.core.features import CONTACT_SPEED, FeatureLayout
+
+#: A reference foot touches when its sole is this close to the floor (m) and it moves
+#: slower than :data:`~gmpctl.core.features.CONTACT_SPEED` horizontally. On the G1's
+#: retargeted data, contact soles sit 1.6-5.4 mm up (10th-90th percentile), swing soles
+#: 10-118 mm, swing feet move 0.9-3.1 m/s (``scripts/gait_stats.py``).
+REF_CONTACT_HEIGHT = 0.025
+
+#: The clock baseline: period (s), stance share of the period, swing apex (m): the values
+#: of unitree_rl_gym's G1 config (period 0.8 s, stance while phase < 0.55, right foot half
+#: a period behind, swing height 0.08 m).
+CLOCK_PERIOD = 0.8
+CLOCK_STANCE = 0.55
+CLOCK_SWING_HEIGHT = 0.08
+
+
+def reference_gait(
+    layout: FeatureLayout, raw: torch.Tensor, feet: tuple[int, int], sole: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Contacts and sole heights of raw reference frames ``(B, D)``; ``feet`` are the foot
+    keypoints' indices in the layout, ``sole (2,)`` their keypoint-to-sole heights."""
+    s = layout.slices
+    n, k = raw.shape[0], len(layout.keypoint_names)
+    p_key = raw[:, s["p_key"]].view(n, k, 3)[:, list(feet)]
+    v_key = raw[:, s["v_key"]].view(n, k, 3)[:, list(feet)]
+    height = raw[:, s["height"]] + p_key[..., 2] - sole
+    speed = (v_key[..., :2] + raw[:, None, s["v_base"]][..., :2]).norm(dim=-1)
+    contact = (height < REF_CONTACT_HEIGHT) & (speed < CONTACT_SPEED)
+    return contact, height.clamp(min=0.0)
+
+
+def clock_phase(time_s: torch.Tensor, period: float = CLOCK_PERIOD) -> torch.Tensor:
+    """``(B,)`` clock phase in [0, 1) at ``time_s``."""
+    return torch.remainder(time_s / period, 1.0)
+
+
+def clock_gait(
+    time_s: torch.Tensor,
+    moving: torch.Tensor,
+    *,
+    period: float = CLOCK_PERIOD,
+    stance: float = CLOCK_STANCE,
+    swing_height: float = CLOCK_SWING_HEIGHT,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The clock's contacts and sole heights at ``time_s (B,)``; environments not
+    ``moving`` stand on both feet."""
+    phase = clock_phase(time_s, period)
+    phases = torch.stack((phase, torch.remainder(phase + 0.5, 1.0)), dim=1)
+    contact = phases < stance
+    progress = ((phases - stance) / (1.0 - stance)).clamp(0.0, 1.0)
+    height = swing_height * torch.sin(math.pi * progress) * (~contact)
+    still = ~moving[:, None]
+    return contact | still, height * (~still)
+
+
+def contact_match(contact: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """``(B,)`` share of feet whose contact equals the target's."""
+    return (contact == target).float().mean(dim=1)
+
+
+def foot_height_kernel(height: torch.Tensor, target: torch.Tensor, sigma: float) -> torch.Tensor:
+    """``(B,)`` exp(-sum_f (h_f - h_ref_f)^2 / sigma)."""
+    return torch.exp(-((height - target) ** 2).sum(dim=1) / sigma)

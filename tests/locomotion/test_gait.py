@@ -1,0 +1,65 @@
+"""The gait sources against hand-computed values."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from gmpctl.core.features import FeatureLayout
+from gmpctl.locomotion import gait
+
+LAYOUT = FeatureLayout(
+    joint_names=("j0",),
+    keypoint_names=("pelvis", "left_foot", "right_foot"),
+    foot_names=("left_foot", "right_foot"),
+    fps=50.0,
+)
+SOLE = torch.tensor([0.035, 0.035])
+
+
+def frame(height: float, left_z: float, right_z: float, right_vx: float) -> torch.Tensor:
+    raw = torch.zeros(1, LAYOUT.dim)
+    s = LAYOUT.slices
+    raw[0, s["height"]] = height
+    raw[0, s["v_base"]] = torch.tensor([1.0, 0.0, 0.0])
+    p = raw[0, s["p_key"]].view(3, 3)
+    p[1, 2], p[2, 2] = left_z - height, right_z - height
+    v = raw[0, s["v_key"]].view(3, 3)
+    v[1, 0] = -1.0  # left foot still in the world (keypoint minus base velocity)
+    v[2, 0] = right_vx - 1.0
+    return raw
+
+
+def test_reference_gait_reads_contacts_and_heights_off_the_keypoints() -> None:
+    # left foot: sole 5 mm up and still -> contact; right: 10 cm up, moving 2 m/s -> swing
+    raw = frame(0.75, 0.035 + 0.005, 0.035 + 0.10, 2.0)
+    contact, height = gait.reference_gait(LAYOUT, raw, (1, 2), SOLE)
+    assert contact.tolist() == [[True, False]]
+    torch.testing.assert_close(height, torch.tensor([[0.005, 0.10]]), atol=1e-6, rtol=0)
+    # a low foot that moves fast (sliding into a touchdown) is not in contact
+    raw = frame(0.75, 0.04, 0.04, 2.0)
+    contact, _ = gait.reference_gait(LAYOUT, raw, (1, 2), SOLE)
+    assert contact.tolist() == [[True, False]]
+
+
+def test_clock_gait_alternates_with_a_sine_swing() -> None:
+    t = torch.tensor([0.0, 0.44, 0.6, 0.6])
+    moving = torch.tensor([True, True, True, False])
+    contact, height = gait.clock_gait(t, moving)
+    # phase 0: left stance, right at 0.5 (stance); 0.55: left lifts; 0.75: left mid-swing
+    assert contact.tolist() == [[True, True], [False, True], [False, True], [True, True]]
+    apex = 0.08 * math.sin(math.pi * 0.2 / 0.45)
+    assert height[2, 0].item() == pytest.approx(apex, rel=1e-5)
+    assert height[3].tolist() == [0.0, 0.0]  # standing command: both feet down
+    assert height[0].tolist() == [0.0, 0.0]
+
+
+def test_match_and_height_kernels() -> None:
+    c = torch.tensor([[True, False], [True, True]])
+    r = torch.tensor([[True, True], [True, True]])
+    assert gait.contact_match(c, r).tolist() == [0.5, 1.0]
+    h = torch.tensor([[0.05, 0.0]])
+    k = gait.foot_height_kernel(h, torch.zeros(1, 2), 0.0025)
+    assert k.item() == pytest.approx(math.exp(-1.0), rel=1e-5)
