@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from conftest import make_artifact
 from gmpctl.core.errors import InputError
 from gmpctl.core.store import TMP_DIR, ArtifactStore
 from gmpctl.core.upkeep import lineage, prunable, verify_artifact
@@ -226,3 +227,25 @@ def test_named_or_newest(store: ArtifactStore, make_art) -> None:
     make_art(name="newer", kind="motion")  # another kind does not count
     assert store.named_or_newest(None, "prior", "x").manifest.id == new.manifest.id
     assert store.named_or_newest("prior:old", "prior", "x").manifest.id == old.manifest.id
+
+
+def test_reading_a_changed_file_is_refused_naming_artifact_and_file(
+    store: ArtifactStore, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from gmpctl.core.provenance import NO_VERIFY_ENV, current_provenance
+
+    art = make_artifact(store, content="weights")
+    assert art.file("data/payload.txt").read_text() == "weights"
+    (art.path / "data/payload.txt").write_text("weightz")  # same size, other bytes
+    with pytest.raises(InputError, match=r"data/payload.txt: sha256 differs"):
+        art.file("data/payload.txt")
+    (art.path / "data/payload.txt").write_text("w")
+    with pytest.raises(InputError, match=r"1 bytes, its manifest says 7"):
+        art.file("data/payload.txt")
+    (art.path / "data/payload.txt").unlink()
+    with pytest.raises(InputError, match=r"data/payload.txt: missing"):
+        art.file("data/payload.txt")
+    assert current_provenance().inputs_verified is True
+    monkeypatch.setenv(NO_VERIFY_ENV, "1")  # gmpctl --no-verify
+    assert art.file("data/payload.txt") == art.path / "data/payload.txt"
+    assert current_provenance().inputs_verified is False

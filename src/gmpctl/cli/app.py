@@ -37,8 +37,20 @@ def _root(
         bool,
         typer.Option("--version", callback=_version, is_eager=True, help="Print the version."),
     ] = False,
+    no_verify: Annotated[
+        bool,
+        typer.Option(
+            "--no-verify",
+            help="Read input artifacts without checking their files against the manifests "
+            "(recorded in the outputs' provenance).",
+        ),
+    ] = False,
 ) -> None:
     """Retarget mocap, fit the motion prior and command encoder, train, evaluate and play."""
+    if no_verify:
+        from gmpctl.core.provenance import NO_VERIFY_ENV
+
+        os.environ[NO_VERIFY_ENV] = "1"
 
 
 stages.register(app)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
@@ -137,3 +138,69 @@ def gc(
             con.print(f"  {p}")
 
     out.result({"ok": True, "dry_run": dry_run, "removed": removed}, human)
+
+
+@app.command("export")
+def export(
+    ref: RefArg,
+    to: Annotated[
+        Path, typer.Option("--to", help="Bundle file to write (.tar.xz).", show_default=False)
+    ],
+    leave_out: Annotated[
+        list[str] | None,
+        typer.Option("--leave-out", help="Ancestor kinds to leave out (e.g. motion)."),
+    ] = None,
+    store: StoreOpt = DEFAULT_STORE_PATH,
+    as_json: JsonOpt = False,
+) -> None:
+    """Write an artifact and its lineage (the ancestors the store holds) into one bundle
+    file, for `gmpctl artifacts import` in another store."""
+    from gmpctl.core.bundle import export_bundle
+
+    out = Output(as_json)
+    for kind in leave_out or []:
+        _check_kind(kind)
+    st = ArtifactStore(store)
+    arts = export_bundle(st, st.resolve(ref), to, leave_out=tuple(leave_out or ()))
+    payload = {
+        "ok": True,
+        "bundle": str(to),
+        "bytes": to.stat().st_size,
+        "artifacts": [a.ref for a in arts],
+        "ids": [a.manifest.id for a in arts],
+    }
+
+    def human(con: Console) -> None:
+        con.print(f"{to}  {payload['bytes']:,} bytes")
+        for a in arts:
+            con.print(f"  {a.ref}  {a.manifest.id[:12]}")
+
+    out.result(payload, human)
+
+
+@app.command("import")
+def import_(
+    bundles: Annotated[list[Path], typer.Argument(help="Bundle files (.tar.xz).")],
+    store: StoreOpt = DEFAULT_STORE_PATH,
+    as_json: JsonOpt = False,
+) -> None:
+    """Bring the artifacts of bundles into the store. Every file is checked against its
+    manifest first (exit 2 and nothing imported if any differs); artifacts the store
+    already holds are kept as they are."""
+    from gmpctl.core.bundle import import_bundle
+
+    out = Output(as_json)
+    st = ArtifactStore(store)
+    done = [(b, a, new) for b in bundles for a, new in import_bundle(st, b)]
+    payload = {
+        "ok": True,
+        "imported": [a.ref for _, a, new in done if new],
+        "present": [a.ref for _, a, new in done if not new],
+        "ids": [a.manifest.id for _, a, _ in done],
+    }
+
+    def human(con: Console) -> None:
+        for b, a, new in done:
+            con.print(f"{'imported' if new else 'present '}  {a.ref}  ({b.name})")
+
+    out.result(payload, human)

@@ -93,7 +93,13 @@ def train(
         int, typer.Option("--threads", min=0, help="Physics threads (0: every core).")
     ] = 0,
     resume: Annotated[
-        bool, typer.Option("--resume", help="Continue from the run's newest checkpoint.")
+        bool,
+        typer.Option(
+            "--resume",
+            help="Continue the run with these settings from its newest checkpoint (any "
+            "--max-iterations/--max-minutes/--threads); at or below the checkpoint's "
+            "iterations, write the checkpoint's policy as it is (a snapshot).",
+        ),
     ] = False,
     name: Annotated[
         str | None, typer.Option("--name", help="Artifact name (default: <profile>-<guidance>).")

@@ -22,6 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from gmpctl.command.encoder import CommandEncoder
 from gmpctl.command.env import LatentEnv
+from gmpctl.core.checkpoint import load_checkpoint
 
 CHECKPOINT = "checkpoint.pt"
 
@@ -84,7 +85,7 @@ def train_backprop(
     done, history = 0, []
     path = run_dir / CHECKPOINT
     if resume and path.is_file():
-        saved = torch.load(path, weights_only=False, map_location=env.device)
+        saved = load_checkpoint(path, str(env.device))
         encoder.load_state_dict(saved["encoder"])
         optimiser.load_state_dict(saved["optimiser"])
         env.load_state_dict(saved["env"])

@@ -22,6 +22,7 @@ from pydantic import Field
 
 from gmpctl.command.encoder import CommandEncoder
 from gmpctl.command.env import LatentEnv
+from gmpctl.core.checkpoint import resume_runner
 from gmpctl.core.ppo import PPOBase, rsl_rl_config
 from gmpctl.core.runs import TENSORBOARD_DIR
 
@@ -86,7 +87,7 @@ def train_ppo(
         done, history = 0, []
         path = run_dir / CHECKPOINT
         if resume and path.is_file():
-            infos = runner.load(str(path), map_location=device)
+            infos = resume_runner(runner, path, device)
             env.load_state_dict(infos["env"])
             torch.set_rng_state(infos["rng"])
             done, history = int(infos["iterations"]), list(infos["history"])

@@ -61,6 +61,11 @@ class Provenance(_Strict):
     command: str = Field(description="The command line that produced the artifact.")
     python: str = Field(description="Python version.")
     platform: str = Field(description="Operating system and machine.")
+    inputs_verified: bool = Field(
+        default=True,
+        description="Whether the input files were checked against their manifests when read "
+        "(false under `gmpctl --no-verify`).",
+    )
 
 
 class Manifest(_Strict):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import platform
 import shlex
 import subprocess
@@ -35,6 +36,15 @@ def git_state() -> tuple[str | None, bool | None]:
     return commit.strip(), bool(status.strip()) if status is not None else None
 
 
+#: Set to 1 (``gmpctl --no-verify``) to read artifact files without checking their hashes.
+NO_VERIFY_ENV = "GMPCTL_NO_VERIFY"
+
+
+def verification_enabled() -> bool:
+    """Whether artifact files are checked against their manifests when read."""
+    return os.environ.get(NO_VERIFY_ENV, "") not in ("1", "true", "yes")
+
+
 def current_provenance(argv: list[str] | None = None) -> Provenance:
     commit, dirty = git_state()
     args = sys.argv if argv is None else argv
@@ -46,4 +56,5 @@ def current_provenance(argv: list[str] | None = None) -> Provenance:
         command=command,
         python=platform.python_version(),
         platform=f"{platform.system()}-{platform.machine()}",
+        inputs_verified=verification_enabled(),
     )

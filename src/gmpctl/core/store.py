@@ -33,7 +33,9 @@ from gmpctl.core.manifest import (
     check_relative_path,
     load_manifest,
 )
-from gmpctl.core.provenance import current_provenance
+from gmpctl.core.provenance import current_provenance, verification_enabled
+
+_VERIFIED: set[tuple[str, int, int, str]] = set()
 
 TMP_DIR = ".tmp"
 TRASH_DIR = ".trash"
@@ -53,12 +55,19 @@ class Artifact:
         return self.manifest.ref
 
     def file(self, rel: str) -> Path:
-        """Absolute path of a listed file; refuses paths that leave the artifact."""
+        """Absolute path of a listed file, checked against its manifest entry (size and
+        sha256; skipped with ``gmpctl --no-verify``): every stage reads its inputs through
+        here, so a changed, truncated or deleted file is an InputError naming the artifact
+        and the file, before any of it is used. Refuses paths that leave the artifact."""
         rel = _safe_rel(rel)
-        if rel not in {f.path for f in self.manifest.files}:
-            listed = ", ".join(f.path for f in self.manifest.files) or "none"
+        entries = {f.path: f for f in self.manifest.files}
+        if rel not in entries:
+            listed = ", ".join(entries) or "none"
             raise InputError(f"{self.ref}: no file {rel!r} in the artifact (files: {listed})")
-        return self.path / rel
+        path = self.path / rel
+        if verification_enabled():
+            _check_file(self, path, entries[rel])
+        return path
 
     def as_input(self, role: str = "input") -> InputRef:
         m = self.manifest
@@ -76,6 +85,24 @@ class Artifact:
             "path": str(self.path),
             "metrics": m.metrics,
         }
+
+
+def _check_file(art: Artifact, path: Path, entry: FileEntry) -> None:
+    hint = "(`gmpctl artifacts verify` lists every difference; `gmpctl --no-verify` skips this)"
+    try:
+        st = path.stat()
+    except OSError:
+        raise InputError(f"{art.ref}: {entry.path}: missing from {art.path} {hint}") from None
+    key = (str(path), st.st_size, st.st_mtime_ns, entry.sha256)
+    if key in _VERIFIED:
+        return
+    if st.st_size != entry.size:
+        raise InputError(
+            f"{art.ref}: {entry.path}: {st.st_size} bytes, its manifest says {entry.size} {hint}"
+        )
+    if sha256_file(path) != entry.sha256:
+        raise InputError(f"{art.ref}: {entry.path}: sha256 differs from its manifest {hint}")
+    _VERIFIED.add(key)
 
 
 def _safe_rel(rel: str) -> str:

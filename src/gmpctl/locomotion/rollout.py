@@ -41,24 +41,30 @@ class Recording:
     fell: bool
 
 
-def _eval_task(art: Artifact) -> tuple[Any, TaskConfig]:
+def _eval_task(art: Artifact, randomized: bool = False) -> tuple[Any, TaskConfig]:
     from gmpctl.locomotion.stage import TrainStageConfig
 
     body = {k: v for k, v in art.manifest.config.items() if k != "seed"}
     config = TrainStageConfig.model_validate(body)
-    quiet = {"randomization": Randomization.off(), "episode_s": 1e6}
+    quiet: dict[str, Any] = {"episode_s": 1e6}
+    if not randomized:
+        quiet["randomization"] = Randomization.off()
     task = config.task.model_copy(update=quiet)
     return config, task
 
 
-def eval_env(store: ArtifactStore, art: Artifact, num_envs: int, *, seed: int = 0) -> LocomotionEnv:
-    """The task policy ``art`` was trained on, without randomisation or time-outs, with its
-    GMP reference (from the command artifact in its lineage) for ``num_envs`` environments."""
+def eval_env(
+    store: ArtifactStore, art: Artifact, num_envs: int, *, seed: int = 0, randomized: bool = False
+) -> LocomotionEnv:
+    """The task policy ``art`` was trained on, without time-outs and (unless
+    ``randomized``) without randomisation, pushes or noise, with its GMP reference (from
+    the command artifact in its lineage) for ``num_envs`` environments; episodes start
+    from the default pose."""
     from gmpctl.core.robot_profile import load_robot_profile
     from gmpctl.locomotion.env import LocomotionEnv
     from gmpctl.locomotion.reference import reference_from_artifact
 
-    config, task = _eval_task(art)
+    config, task = _eval_task(art, randomized)
     reference = None
     if task.guidance == "gmp":
         parents = [i for i in art.manifest.inputs if i.kind == "command"]
@@ -73,17 +79,23 @@ def eval_env(store: ArtifactStore, art: Artifact, num_envs: int, *, seed: int = 
 
 
 def roll_out(
-    store: ArtifactStore, art: Artifact, commands: np.ndarray, *, seed: int = 0
+    store: ArtifactStore,
+    art: Artifact,
+    commands: np.ndarray,
+    *,
+    seed: int = 0,
+    randomized: bool = False,
 ) -> list[Recording]:
-    """Roll the policy out under ``commands (N, T, 3)``: one environment per sequence."""
+    """Roll the policy out under ``commands (N, T, 3)``: one environment per sequence
+    (``randomized``: with the training's domain randomisation, pushes and noise)."""
     from gmpctl.locomotion.stage import load_policy
 
     if commands.ndim != 3 or commands.shape[2] != 3:
         raise InputError(f"commands {commands.shape}: expected (N, T, 3)")
     n, frames = commands.shape[0], commands.shape[1]
-    env = eval_env(store, art, n, seed=seed)
+    env = eval_env(store, art, n, seed=seed, randomized=randomized)
     reference = env.reference
-    policy = load_policy(art)
+    policy = load_policy(art, env)
     cmd = torch.from_numpy(commands).float()
     env.command[:] = cmd[:, 0]
     if reference is not None:

@@ -9,6 +9,8 @@ Checkpoints go to ``<store>/runs/train/<artifact folder>/`` for ``--resume``.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import shutil
 import time
@@ -69,19 +71,24 @@ def run_train(
     rank = int(os.getenv("RANK", "0"))
     if config.task.guidance == "amp" and int(os.getenv("WORLD_SIZE", "1")) > 1:
         raise InputError("--guidance amp: amp-rsl-rl's runner trains on one process; drop torchrun")
+    recorded = {**config.model_dump(mode="json", exclude={"ppo": {"max_minutes"}}), "seed": seed}
+    artifact_name = name or f"{config.profile}-{config.task.guidance}"
     plan = store.plan(
         kind="policy",
-        name=name or f"{config.profile}-{config.task.guidance}",
+        name=artifact_name,
         stage=STAGE,
         stage_version=STAGE_VERSION,
-        config={**config.model_dump(mode="json"), "seed": seed},
+        config=recorded,
         inputs=[command],
     )
     found = store.existing(plan)
-    if found is not None and not force:
+    if found is not None and not force and not resume:
         return found, True
     began = time.perf_counter()
-    run_dir = store.root / RUNS_DIR / STAGE / plan.folder_name / f"rank{rank}"
+    run_dir = (
+        store.root / RUNS_DIR / STAGE / run_folder(store, config, seed, artifact_name, command)
+    )
+    run_dir = run_dir / f"rank{rank}"
     if not resume and run_dir.exists():
         shutil.rmtree(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -116,7 +123,7 @@ def run_train(
     )
     if rank != 0:
         raise SystemExit(0)
-    with store.draft(plan, seed=seed, device=device, force=force) as draft:
+    with store.draft(plan, seed=seed, device=device, force=force or resume) as draft:
         runner.save(str(draft.file("model.pt")), infos={"history": history})
         export_policy(runner, env, draft.file, command.manifest.id if reference else None)
         copy_tensorboard(run_dir, draft.file)
@@ -134,6 +141,25 @@ def run_train(
         )
     assert draft.artifact is not None
     return draft.artifact, False
+
+
+def run_folder(
+    store: ArtifactStore, config: TrainStageConfig, seed: int, name: str, command: Artifact
+) -> str:
+    """The run folder of a training run: named by everything that decides it except the
+    budget (``max_iterations``, ``max_minutes``) and the physics thread count (runs repeat
+    bit for bit at any count), so that ``--resume`` with a larger budget continues the
+    same run, and one at or below the checkpoint's iterations writes its policy as it is."""
+    budget: Any = {"ppo": {"max_iterations", "max_minutes"}, "threads": True}
+    run = store.plan(
+        kind="policy",
+        name=name,
+        stage=STAGE,
+        stage_version=STAGE_VERSION,
+        config={**config.model_dump(mode="json", exclude=budget), "seed": seed},
+        inputs=[command],
+    )
+    return run.folder_name
 
 
 def _train_motions(store: ArtifactStore, command: Artifact) -> dict[str, Any]:
@@ -176,14 +202,29 @@ def amp_data(store: ArtifactStore, command: Artifact, profile: Any, run_dir: Pat
     return AmpData(run_dir / DATA_DIR, datasets, names, budget * dt)
 
 
-def load_policy(art: Artifact) -> Callable[[torch.Tensor], torch.Tensor]:
-    """The exported policy of a policy artifact: ``policy.pt2`` (torch.export), or the
-    TorchScript ``policy.pt`` of artifacts written before it existed."""
+def load_policy(art: Artifact, env: Any) -> Callable[[torch.Tensor], torch.Tensor]:
+    """The actor of a policy artifact for the task ``env`` (built from the artifact's
+    config, :func:`gmpctl.locomotion.rollout.eval_env`): rsl-rl's actor network is built
+    from the recorded PPO settings and given the weights of ``model.pt``, read as tensors
+    only (``torch.load(weights_only=True)``: no code in a checkpoint can run). The
+    deployment exports (``policy.pt``, ``policy.pt2``, ``policy.onnx``) are outputs for
+    users and are never loaded by gmpctl. Returns observation ``(B, obs)`` -> action."""
+    from gmpctl.core.checkpoint import load_checkpoint
+    from gmpctl.locomotion.train import actor_of, make_runner
+
     if art.manifest.kind != "policy":
         raise InputError(f"{art.ref}: a {art.manifest.kind} artifact; expected a policy")
-    if "policy.pt2" in {f.path for f in art.manifest.files}:
-        module: Callable[[torch.Tensor], torch.Tensor] = torch.export.load(
-            str(art.file("policy.pt2"))
-        ).module()
-        return module
-    return torch.jit.load(str(art.file("policy.pt")), map_location="cpu")
+    body = {k: v for k, v in art.manifest.config.items() if k != "seed"}
+    config = TrainStageConfig.model_validate(body)
+    with contextlib.redirect_stdout(io.StringIO()):
+        runner = make_runner(env, config.ppo, None, "cpu")
+    state = load_checkpoint(art.file("model.pt"), "cpu", f"{art.ref}: model.pt")
+    try:
+        actor_of(runner).load_state_dict(state["actor_state_dict"])
+    except (KeyError, RuntimeError) as exc:
+        raise InputError(
+            f"{art.ref}: model.pt: its actor does not fit the recorded network "
+            f"({str(exc).splitlines()[0]})"
+        ) from None
+    module: Callable[[torch.Tensor], torch.Tensor] = actor_of(runner).as_jit().eval()
+    return module

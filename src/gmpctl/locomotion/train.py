@@ -24,6 +24,7 @@ from typing import Any
 import torch
 from pydantic import Field
 
+from gmpctl.core.checkpoint import resume_runner
 from gmpctl.core.ppo import PPOBase, rsl_rl_config
 from gmpctl.core.runs import TENSORBOARD_DIR
 from gmpctl.locomotion.env import LocomotionEnv
@@ -131,7 +132,7 @@ def train_policy(
         done, history = 0, []
         path = run_dir / CHECKPOINT
         if resume and path.is_file():
-            infos = runner.load(str(path), map_location=device)
+            infos = resume_runner(runner, path, device)
             done, history = int(infos["iterations"]), list(infos["history"])
             env.load_curriculum_state(infos.get("env"))
         resumed_from = done
@@ -150,7 +151,9 @@ def train_policy(
             history.append(record)
             if getattr(runner, "gpu_global_rank", 0) == 0:
                 infos = {"iterations": done, "history": history, "env": env.curriculum_state()}
-                runner.save(str(path), infos=infos)
+                part = path.with_name(path.name + ".part")
+                runner.save(str(part), infos=infos)
+                part.replace(path)  # a reader never sees half a checkpoint
             if on_chunk is not None:
                 on_chunk(done, record)
     log.close()

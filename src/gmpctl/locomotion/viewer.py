@@ -130,8 +130,8 @@ class ViewerSession:
         from gmpctl.locomotion.stage import load_policy
 
         self._mujoco = mujoco
-        self.policy = load_policy(art)
         self.env = eval_env(store, art, 1, seed=seed)
+        self.policy = load_policy(art, self.env)
         task = self.env.config
         self.keys = KeyboardCommand.from_config(task.commands, initial)
         self.dt = float(self.env.dt)

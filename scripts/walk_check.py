@@ -1,0 +1,131 @@
+"""Does a policy walk? The locomotion issue's bar, measured on one policy artifact.
+
+Usage: ``python scripts/walk_check.py policy:REF [--store artifacts] [--robust 32]``.
+
+1. One deterministic rollout without randomisation under the schedule
+   ``0:0; 2:0.5; 7:1.0; 12:1.0,0,0.3; 17:0`` (20 s). Per segment, over its last 3 s: mean
+   forward speed (heading frame) and yaw rate against the command; in the 1.0 m/s
+   segment: lift-offs per second of each foot and the median swing apex (sole height
+   above the floor, m); whether it fell.
+2. ``--robust N`` rollouts of the same schedule *with* the training's domain
+   randomisation, pushes and observation noise: how many fell.
+
+Prints one JSON object with the figures and, per criterion, whether it is met.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from gmpctl.command.commands import parse_schedule, schedule_frames
+from gmpctl.core.features import FeatureLayout, motion_to_features
+from gmpctl.core.robot_profile import load_robot_profile
+from gmpctl.core.store import ArtifactStore
+from gmpctl.locomotion.rollout import roll_out
+
+SCHEDULE = "0:0; 2:0.5; 7:1.0; 12:1.0,0,0.3; 17:0"
+SECONDS = 20.0
+LAST_S = 3.0
+
+
+def _swings(contact: np.ndarray, height: np.ndarray) -> tuple[int, list[float]]:
+    lifts = np.flatnonzero(contact[:-1] & ~contact[1:]) + 1
+    downs = np.flatnonzero(~contact[:-1] & contact[1:]) + 1
+    apexes = [float(height[u : downs[downs > u][0]].max()) for u in lifts if (downs > u).any()]
+    return len(lifts), apexes
+
+
+def check(store: ArtifactStore, ref: str, robust: int, seed: int = 0) -> dict:
+    art = store.resolve(ref, "policy")
+    items = parse_schedule(SCHEDULE)
+    fps = 50.0
+    frames = round(SECONDS * fps)
+    commands = schedule_frames(items, frames, fps).numpy()
+    rec = roll_out(store, art, commands[None].astype(np.float64), seed=seed)
+    out: dict = {
+        "policy": art.ref,
+        "schedule": SCHEDULE,
+        "env_steps": art.manifest.metrics.get("env_steps"),
+    }
+    if not rec:
+        return {**out, "fell_at_once": True, "walks": False}
+    r = rec[0]
+    m = r.motion
+    layout = FeatureLayout.of(m)
+    feats = motion_to_features(m)
+    s = layout.slices
+    vx = feats[:, s["v_base"].start]
+    wz = feats[:, s["w_base"].start + 2]
+    n = m.n_frames
+    starts = [round(t * fps) for t, _ in items] + [frames]
+    segments = []
+    for (t0, cmd), end in zip(items, starts[1:], strict=True):
+        lo, hi = max(round(t0 * fps), end - round(LAST_S * fps)), min(end, n)
+        if hi <= lo:
+            segments.append({"start_s": t0, "command": list(cmd), "reached": False})
+            continue
+        segments.append(
+            {
+                "start_s": t0,
+                "command": list(cmd),
+                "vx_mean": round(float(vx[lo:hi].mean()), 3),
+                "yaw_rate_mean": round(float(wz[lo:hi].mean()), 3),
+            }
+        )
+    profile = load_robot_profile(m.metadata.get("profile", "unitree_g1"))
+    soles = [f.sole_height for f in (profile.feet.left, profile.feet.right)]
+    lo, hi = round(7 * fps), min(round(12 * fps), n)
+    feet = {}
+    for f, name in enumerate(m.foot_names):
+        k = m.keypoint_names.index(name)
+        height = m.keypoint_pos[lo:hi, k, 2] - soles[f]
+        count, apexes = _swings(m.foot_contact[lo:hi, f], height)
+        feet[name] = {
+            "liftoffs_per_s": round(count / max((hi - lo) / fps, 1e-9), 2),
+            "swing_apex_median_m": round(float(np.median(apexes)), 3) if apexes else None,
+        }
+    out.update(
+        {"fell": r.fell, "seconds": round(n / fps, 2), "segments": segments, "feet_at_1_0": feet}
+    )
+    if robust:
+        many = roll_out(
+            store, art, np.repeat(commands[None], robust, 0), seed=seed, randomized=True
+        )
+        falls = sum(x.fell for x in many) + (robust - len(many))
+        out["robust"] = {"rollouts": robust, "falls": int(falls)}
+
+    def seg(i: int) -> dict:
+        return segments[i] if i < len(segments) else {}
+
+    ok = {
+        "no_fall": not r.fell,
+        "vx_0_5": abs(seg(1).get("vx_mean", 9) - 0.5) <= 0.1,
+        "vx_1_0": abs(seg(2).get("vx_mean", 9) - 1.0) <= 0.1,
+        "yaw_0_3": abs(seg(3).get("yaw_rate_mean", 9) - 0.3) <= 0.1,
+        "stops": abs(seg(4).get("vx_mean", 9)) <= 0.1,
+        "alternates": all(0.8 <= v["liftoffs_per_s"] <= 2.5 for v in feet.values()),
+        "swing_3cm": all((v["swing_apex_median_m"] or 0) >= 0.03 for v in feet.values()),
+    }
+    if robust:
+        ok["robust_no_fall"] = out["robust"]["falls"] == 0
+    out["criteria"] = ok
+    out["walks"] = all(ok.values())
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("ref")
+    parser.add_argument("--store", type=Path, default=Path("artifacts"))
+    parser.add_argument("--robust", type=int, default=32)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    print(json.dumps(check(ArtifactStore(args.store), args.ref, args.robust, args.seed)))
+
+
+if __name__ == "__main__":
+    main()
