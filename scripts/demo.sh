@@ -31,14 +31,14 @@ gmpctl fit-command prior:unitree_g1 --preset quick
 echo "== the paper's protocol on generated reference motion (12 s at 0.5, 1.0, 1.5 m/s)"
 gmpctl eval command:unitree_g1 --exclude-reference-clip '*FW*'
 
-echo "== short PPO runs of the locomotion policy: GMP guidance, pure RL, AMP (learning takes longer: see README)"
-for guidance in gmp none amp; do
+echo "== short PPO runs of the locomotion policy: GMP guidance, pure RL, gait clock, AMP (learning takes longer: see README)"
+for guidance in gmp none clock amp; do
   gmpctl train command:unitree_g1 --guidance "$guidance" --num-envs 64 --max-iterations 20
 done
 
 echo "== the paper's protocol on policy rollouts, side by side (these short runs only stand briefly)"
-gmpctl eval policy:unitree_g1-gmp policy:unitree_g1-none policy:unitree_g1-amp \
-  --exclude-reference-clip '*FW*'
+gmpctl eval policy:unitree_g1-gmp policy:unitree_g1-none policy:unitree_g1-clock \
+  policy:unitree_g1-amp --exclude-reference-clip '*FW*'
 
 echo "== replay a retarget as video and MCAP (out/)"
 mkdir -p out
@@ -49,4 +49,8 @@ gmpctl play command:unitree_g1 --schedule '0:0,0,0; 2:1.0,0,0; 6:1.0,0,0.3; 9:0,
   --seconds 11 --video out/command_schedule.mp4 --mcap out/command_schedule.mcap
 gmpctl play policy:unitree_g1-gmp --schedule '0:0; 1:0.5; 2:1.0; 3:1.5' --seconds 4 \
   --video out/policy_rollout.mp4 --plot out/policy_velocity_tracking.png
-echo "demo done: artifacts in $STORE; videos, MCAP logs and the tracking plot in out/"
+echo "== the pretrained walking policy (pretrained/, trained on this project's 2-core CPU): import, walk"
+gmpctl artifacts import pretrained/g1-gmp-walk.tar.xz
+gmpctl play policy:g1-gmp-walk --schedule '0:0; 2:0.5; 7:1.0; 12:1.0,0,0.3; 17:0' --seconds 20 \
+  --video out/walk.mp4 --plot out/walk_tracking.png --mcap out/walk.mcap
+echo "demo done: artifacts in $STORE; videos, MCAP logs and the tracking plots in out/"

@@ -638,3 +638,32 @@ def test_walking_direction_is_the_forward_axis(path: Path) -> None:
     assert forward.mean() > 0.3
     assert (forward > 0).mean() > 0.9
     assert np.abs(forward).mean() > 3 * np.abs(lateral).mean()
+
+
+def test_input_bounds_are_exit_2_before_any_heavy_work(tmp_path: Path) -> None:
+    from gmpctl.retarget import bvh as bvh_module
+
+    deep = [
+        "HIERARCHY",
+        "ROOT Hips",
+        "{",
+        "OFFSET 0 0 0",
+        "CHANNELS 3 Xrotation Yrotation Zrotation",
+    ]
+    for i in range(bvh_module.MAX_DEPTH + 5):
+        deep += [f"JOINT J{i}", "{", "OFFSET 0 1 0", "CHANNELS 3 Xrotation Yrotation Zrotation"]
+    deep += ["}"] * (bvh_module.MAX_DEPTH + 6)
+    path = tmp_path / "deep.bvh"
+    path.write_text("\n".join([*deep, "MOTION", "Frames: 1", "Frame Time: 0.01", "0"]) + "\n")
+    with pytest.raises(InputError, match="nests deeper than"):
+        parse_bvh(path)
+    two = "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\n}\nMOTION\n"
+    for header, message in (
+        ("Frames: 3\nFrame Time: 1e300\n", r"expected seconds per frame in \[0.0001, 1\]"),
+        ("Frames: 3\nFrame Time: 100\n", "expected seconds per frame"),
+        ("Frames: 3000\nFrame Time: 0.9\n", "at most 1800 s per clip"),
+        (f"Frames: {bvh_module.MAX_FRAMES + 1}\nFrame Time: 0.001\n", "at most 500000 frames"),
+    ):
+        path.write_text(two + header + "0\n0\n0\n")
+        with pytest.raises(InputError, match=message):
+            parse_bvh(path)

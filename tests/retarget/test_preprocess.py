@@ -414,3 +414,20 @@ def test_every_config_field_is_described() -> None:
 def test_missing_file_is_an_input_error(robot: RobotProfile, tmp_path: Path) -> None:
     with pytest.raises(InputError, match="not found"):
         load_human_motion(tmp_path / "nope.bvh", robot)
+
+
+def test_zero_bones_and_too_few_frames_name_the_file(tmp_path: Path) -> None:
+    import re
+
+    text = next(p for p in SAMPLES if "07_03" in p.name).read_text()
+    zero = tmp_path / "zero.bvh"
+    zero.write_text(re.sub(r"OFFSET[^\n]*", "OFFSET 0 0 0", text))
+    with pytest.raises(InputError, match=r"zero\.bvh: the human legs .* zero length"):
+        preprocess_clip(zero, "unitree_g1")
+    header, _, body = text.partition("Frame Time:")
+    rows = body.strip().split("\n")[1:3]
+    short = tmp_path / "short.bvh"
+    header = re.sub(r"Frames:\s*\d+", "Frames: 2", header)
+    short.write_text(header + "Frame Time: " + body.strip().split("\n")[0] + "\n" + "\n".join(rows))
+    with pytest.raises(InputError, match=r"short\.bvh: 2 frame\(s\); retargeting needs at least 3"):
+        preprocess_clip(short, "unitree_g1")

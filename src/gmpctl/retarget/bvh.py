@@ -59,6 +59,17 @@ END_SITE_SUFFIX = "_EndSite"
 _SNIFF_BYTES = 8192
 _MAX_SHOWN = 40
 
+#: Input bounds, checked before any heavy work (README "Bounds on BVH input"): nesting
+#: depth of the HIERARCHY, joints (End Sites included), frames, the frame time (s) and
+#: the clip's duration (s), which bounds the frames after resampling to the profile's rate.
+MAX_DEPTH = 64
+MAX_JOINTS = 1024
+#: Frames a clip needs to be retargeted (velocities and contacts need them).
+MIN_FRAMES = 3
+MAX_FRAMES = 500_000
+FRAME_TIME_RANGE = (1e-4, 1.0)
+MAX_DURATION_S = 1800.0
+
 
 @dataclass(frozen=True, eq=False)
 class BvhClip:
@@ -307,9 +318,13 @@ def _end_site(tokens: _Tokens, skel: _Skeleton, parent: int, glued: bool) -> Non
         raise tokens.error(f"expected '}}' closing the End Site opened at line {line}")
 
 
-def _joint(tokens: _Tokens, skel: _Skeleton, parent: int, keyword: str) -> None:
+def _joint(tokens: _Tokens, skel: _Skeleton, parent: int, keyword: str, depth: int = 1) -> None:
     """Parse one ROOT/JOINT block (the keyword is already consumed) and its children."""
     line = tokens.line
+    if depth > MAX_DEPTH:
+        raise tokens.error(f"the HIERARCHY nests deeper than {MAX_DEPTH} joints")
+    if len(skel.names) >= MAX_JOINTS:
+        raise tokens.error(f"the HIERARCHY has more than {MAX_JOINTS} joints")
     name = _joint_name(tokens, keyword)
     if name in skel.lines:
         raise tokens.error(f"duplicate joint name {name!r} (first at line {skel.lines[name]})")
@@ -331,7 +346,7 @@ def _joint(tokens: _Tokens, skel: _Skeleton, parent: int, keyword: str) -> None:
         elif key == "CHANNELS":
             skel.channels[index] = _channels(tokens, name)
         elif key == "JOINT":
-            _joint(tokens, skel, index, "JOINT")
+            _joint(tokens, skel, index, "JOINT", depth + 1)
         elif key in ("END", "ENDSITE"):
             _end_site(tokens, skel, index, glued=key == "ENDSITE")
         elif key in ("MOTION", "ROOT"):
@@ -390,13 +405,24 @@ def _motion_header(tokens: _Tokens) -> tuple[int, float]:
     n_frames = int(frames_token)
     if n_frames == 0:
         raise tokens.error("Frames: 0 (the file has zero frames; expected at least one)")
+    if n_frames > MAX_FRAMES:
+        raise tokens.error(f"Frames: {n_frames} (at most {MAX_FRAMES} frames per file)")
     time_token = _label_value(tokens, "Frame Time")
     try:
         frame_time = float(time_token)
     except ValueError:
         raise tokens.error(f"Frame Time: {time_token!r} is not a number") from None
-    if not (np.isfinite(frame_time) and frame_time > 0.0):
-        raise tokens.error(f"Frame Time: {time_token!r} (expected a positive number of seconds)")
+    lo, hi = FRAME_TIME_RANGE
+    if not (np.isfinite(frame_time) and lo <= frame_time <= hi):
+        raise tokens.error(
+            f"Frame Time: {time_token!r} (expected seconds per frame in [{lo:g}, {hi:g}], "
+            f"i.e. {1 / hi:g} to {1 / lo:g} frames per second)"
+        )
+    if n_frames * frame_time > MAX_DURATION_S:
+        raise tokens.error(
+            f"Frames: {n_frames} x Frame Time: {time_token} = {n_frames * frame_time:.4g} s "
+            f"(at most {MAX_DURATION_S:g} s per clip)"
+        )
     if tokens.rest_of_line():
         raise tokens.error("unexpected values after Frame Time on the same line")
     return n_frames, frame_time

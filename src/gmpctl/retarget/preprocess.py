@@ -53,7 +53,7 @@ from gmpctl.core.skeleton_profile import (
     detect_skeleton,
     load_skeleton_profile,
 )
-from gmpctl.retarget.bvh import parse_bvh, world_positions
+from gmpctl.retarget.bvh import MIN_FRAMES, parse_bvh, world_positions
 from gmpctl.retarget.human import FEET, BoolArray, FloatArray, HumanMotion
 
 IntArray = NDArray[np.int64]
@@ -499,6 +499,11 @@ def _semantic_positions(
 ) -> tuple[FloatArray, tuple[str, ...], SkeletonProfile, float]:
     clip = parse_bvh(path)
     profile = _skeleton(skeleton, clip.joint_names, str(path))
+    if clip.n_frames < MIN_FRAMES:
+        raise InputError(
+            f"{path}: {clip.n_frames} frame(s); retargeting needs at least {MIN_FRAMES} "
+            "(velocities and foot contacts are differences between frames)"
+        )
     index = profile.resolve(clip.joint_names, str(path))
     joints = tuple(n for n in SEMANTIC_JOINTS if n in index)
     world = world_positions(clip, profile)[:, [index[n] for n in joints]]
@@ -509,7 +514,13 @@ def _scale_factor(
     positions: FloatArray, joints: Sequence[str], robot: RobotProfile, config: PreprocessConfig
 ) -> float:
     if config.scale == "leg":
-        return robot_leg_length(robot) / leg_length(positions, joints)
+        human = leg_length(positions, joints)
+        if not np.isfinite(human) or human < 1e-6:
+            raise InputError(
+                f"the human legs (hip-knee-ankle) have zero length ({human:.3g} m): the BVH's "
+                "leg OFFSETs are zero; expected a skeleton with bone lengths"
+            )
+        return robot_leg_length(robot) / human
     return float(config.scale)
 
 
@@ -532,7 +543,10 @@ def preprocess_clip(
     yaw = initial_yaw(positions, joints, round(config.heading_window_s * fps))
     positions = rotate_z(positions, -yaw)
     positions[..., :2] -= positions[0, joints.index("pelvis"), :2]
-    scale = _scale_factor(positions, joints, robot, config)
+    try:
+        scale = _scale_factor(positions, joints, robot, config)
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
     positions = positions * scale
     feet = _foot_joints(robot, joints, str(path))
     floor, contacts, _ = floor_and_contacts(positions[:, feet], fps, config)
