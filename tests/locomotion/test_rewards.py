@@ -29,6 +29,7 @@ def make(
     scene: Scene, profile: RobotProfile = PROFILE, reference: object = None, **task: object
 ) -> LocomotionEnv:
     task.setdefault("guidance", "gmp" if reference is not None else "none")
+    task.setdefault("penalty_ramp_steps", 0)  # full weights unless a test ramps them
     config = TaskConfig(randomization=Randomization.off(), **task)  # type: ignore[arg-type]
     return LocomotionEnv(
         profile, config, num_envs=2, seed=0, reference=reference, scene=scene, nthread=1
@@ -272,3 +273,19 @@ def test_curriculum_widens_the_forward_range_when_tracking_is_good(scene: Scene)
     assert env.vx_max == pytest.approx(0.6)
     env.load_curriculum_state({"vx_max": 1.5})
     assert env.commands_now() == env.config.commands
+
+
+def test_penalty_curriculum_ramps_the_regularisation_in(scene: Scene) -> None:
+    def orientation(env: LocomotionEnv) -> float:
+        qpos, qvel = standing(env)
+        qpos[:, env.bq + 3 : env.bq + 7] = [math.cos(0.15), math.sin(0.15), 0.0, 0.0]
+        place(env, qpos, qvel)
+        return float(env.rewards()["orientation"][0])
+
+    full = -6.0 * math.sin(0.3) ** 2
+    env = make(scene, penalty_start=0.25, penalty_ramp_steps=1000)
+    assert orientation(env) == pytest.approx(0.25 * full, rel=1e-4)
+    env.env_steps = 500
+    assert orientation(env) == pytest.approx(0.625 * full, rel=1e-4)
+    env.load_curriculum_state({"vx_max": 0.6, "env_steps": 5000})
+    assert orientation(env) == pytest.approx(full, rel=1e-4)

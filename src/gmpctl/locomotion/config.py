@@ -88,6 +88,17 @@ class TaskConfig(_Model):
         "starts at curriculum_vx_start and rises by 0.1 m/s whenever the finished episodes' "
         "mean linear-tracking kernel exceeds curriculum_threshold.",
     )
+    penalty_start: float = Field(
+        default=0.25,
+        gt=0,
+        le=1,
+        description="Penalty curriculum: the regularisation penalties (not the termination, "
+        "air-time or support terms) start at this share of their weights and grow linearly "
+        "to the full weights over penalty_ramp_steps environment steps.",
+    )
+    penalty_ramp_steps: float = Field(
+        default=8e6, ge=0, description="Environment steps over which penalties reach full weight."
+    )
     curriculum_vx_start: float = Field(default=0.6, gt=0, description="First upper vx bound.")
     curriculum_threshold: float = Field(
         default=0.7, gt=0, le=1, description="Mean tracking kernel (0..1) that widens the range."

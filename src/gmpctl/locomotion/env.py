@@ -59,6 +59,19 @@ from gmpctl.locomotion.start import StartStates
 #: Observation scales (legged_gym's) and noise amplitudes (uniform, before scaling).
 ANG_VEL_SCALE, DOF_VEL_SCALE, LIN_VEL_SCALE = 0.25, 0.05, 2.0
 NOISE = {"ang_vel": 0.2, "gravity": 0.05, "dof_pos": 0.01, "dof_vel": 1.5}
+#: The regularisation penalties the penalty curriculum scales.
+PENALTIES = (
+    "lin_vel_z",
+    "ang_vel_xy",
+    "orientation",
+    "torques",
+    "dof_vel",
+    "dof_acc",
+    "action_rate",
+    "action_smoothness",
+    "dof_deviation",
+    "self_collision",
+)
 
 
 @dataclass(frozen=True)
@@ -133,6 +146,7 @@ class LocomotionEnv(VecEnv):
             min(config.curriculum_vx_start, cc.vx[1]) if config.command_curriculum else cc.vx[1]
         )
         self._curriculum = (0.0, 0)
+        self.env_steps = 0.0
         self.lin_kernel_sum = torch.zeros(num_envs)
         self._init_randomization()
         n, j = num_envs, self.num_actions
@@ -310,11 +324,21 @@ class LocomotionEnv(VecEnv):
 
     def curriculum_state(self) -> dict[str, float]:
         """What a resumed run needs to continue the curriculum."""
-        return {"vx_max": float(self.vx_max)}
+        return {"vx_max": float(self.vx_max), "env_steps": float(self.env_steps)}
 
     def load_curriculum_state(self, state: dict[str, float] | None) -> None:
         if state and "vx_max" in state:
             self.vx_max = float(state["vx_max"])
+        if state and "env_steps" in state:
+            self.env_steps = float(state["env_steps"])
+
+    def penalty_scale(self) -> float:
+        """The penalty curriculum's share of the regularisation weights now."""
+        c = self.config
+        if c.penalty_ramp_steps <= 0:
+            return 1.0
+        done = min(1.0, self.env_steps / c.penalty_ramp_steps)
+        return c.penalty_start + (1.0 - c.penalty_start) * done
 
     def _update_curriculum(self, done_ids: torch.Tensor) -> None:
         """Accumulate finished episodes' mean tracking kernel; widen the range when good."""
@@ -483,6 +507,10 @@ class LocomotionEnv(VecEnv):
             "no_fly": reg.no_fly.weight * support,
             "self_collision": reg.self_collision.weight * self.self_contacts,
         }
+        scale = self.penalty_scale()
+        if scale != 1.0:
+            for key in PENALTIES:
+                terms[key] = terms[key] * scale
         if self.gait_source is not None:
             g = rw.gait
             raw = self.reference.raw() if self.reference is not None else None
@@ -534,6 +562,7 @@ class LocomotionEnv(VecEnv):
         self.backend.step(self.decimation)
         self.physics_seconds += time.perf_counter() - began
         self._read()
+        self.env_steps += self.num_envs
         self.air_time += self.dt * self.seen_contact
         terms = self.rewards()
         self.lin_kernel_sum += self._lin_kernel
@@ -586,6 +615,7 @@ class LocomotionEnv(VecEnv):
             # reset environments were anchored and advanced one frame in reset_envs
             self.ref_next[live] = self.reference.advance_some(live, self.command[live])
         log["/curriculum/vx_max"] = torch.tensor(self.vx_max)
+        log["/curriculum/penalty_scale"] = torch.tensor(self.penalty_scale())
         for key, value in log.items():
             total, count = self.log_sums.get(key, (0.0, 0))
             self.log_sums[key] = (total + float(value), count + 1)
