@@ -28,6 +28,9 @@ def test_expert_data_round_trips_through_amp_rsl_rl(
 ) -> None:
     from amp_rsl_rl.utils import AMPLoader
 
+    from gmpctl.locomotion.amp import safe_loader
+
+    safe_loader()
     store, prior = prior_store
     motion_art = lineage_motion(store, prior)
     assert motion_art is not None
@@ -52,6 +55,34 @@ def test_expert_data_round_trips_through_amp_rsl_rl(
         rot = Rotation.from_quat(motion.base_quat[50:150][:, [1, 2, 3, 0]])
         v_body = rot.inv().apply(np.array(motion.base_lin_vel[50:150]))
         assert np.median(np.abs(obs[:, 2 * j : 2 * j + 3] - v_body)) < 0.05, name
+
+
+class _Payload:
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self) -> tuple:
+        return (Path.write_text, (self.marker, "ran"))
+
+
+def test_a_pickled_clip_file_cannot_run_code(tmp_path: Path) -> None:
+    from amp_rsl_rl.utils import AMPLoader
+
+    from gmpctl.locomotion.amp import safe_loader
+
+    safe_loader()
+    marker = tmp_path / "ran.txt"
+    np.save(tmp_path / "evil.npy", np.array(_Payload(marker), dtype=object), allow_pickle=True)
+    with pytest.raises(ValueError, match="pickle"):
+        AMPLoader(
+            device="cpu",
+            dataset_path_root=tmp_path,
+            datasets={"evil": 1.0},
+            simulation_dt=0.02,
+            slow_down_factor=1,
+            expected_joint_names=NAMES,
+        )
+    assert not marker.exists()
 
 
 def test_environment_amp_state_is_joint_state_then_body_velocities() -> None:

@@ -6,6 +6,7 @@ the runners' own ``load``, which unpickles)."""
 from __future__ import annotations
 
 import pickle
+import struct
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +26,14 @@ def load_checkpoint(path: Path, device: str = "cpu", label: str | None = None) -
     name = label or str(path)
     try:
         state = torch.load(path, weights_only=True, map_location=device)
-    except (pickle.UnpicklingError, RuntimeError, EOFError, ValueError, TypeError) as exc:
+    except (
+        pickle.UnpicklingError,
+        RuntimeError,
+        EOFError,
+        ValueError,
+        TypeError,
+        struct.error,
+    ) as exc:
         raise InputError(f"{name}: not a tensor-only checkpoint ({_first_line(exc)})") from None
     except OSError as exc:
         raise InputError(f"{name}: cannot read: {exc.strerror or _first_line(exc)}") from None

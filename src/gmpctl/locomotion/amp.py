@@ -6,9 +6,11 @@ What gmpctl supplies:
 
 * the expert data: the clips the prior was trained on (the motion artifact at the root
   of the command artifact's lineage, the prior's ``train_clips``), written in
-  amp-rsl-rl's dataset format (one ``.npy`` dictionary per clip: ``joints_list``,
-  ``joint_positions``, ``root_position``, ``root_quaternion`` in xyzw, ``fps``) into the
-  run folder;
+  amp-rsl-rl's dataset fields (one file per clip: ``joints_list``, ``joint_positions``,
+  ``root_position``, ``root_quaternion`` in xyzw, ``fps``) into the run folder, as plain
+  arrays in numpy's ``.npz`` container under amp-rsl-rl's ``<name>.npy`` file names, never
+  pickled; amp-rsl-rl's loader reads them through :func:`safe_loader` (its own
+  ``np.load(allow_pickle=True)`` is never reached, so no file can run code);
 * the AMP observation of the environment (``amp`` group, :func:`amp_observation`): joint
   positions, joint velocities, base linear and angular velocity in the base frame, the
   layout amp-rsl-rl's loader builds from the data (``body_fixed`` velocities);
@@ -59,15 +61,16 @@ def write_dataset(
         quat = np.asarray(motion.base_quat, dtype=np.float64)
         if QUAT_ORDER == "wxyz":
             quat = quat[:, [1, 2, 3, 0]]
-        data = {
-            "joints_list": list(joint_names),
-            "joint_positions": [row for row in np.asarray(motion.joint_pos)[:, index]],
-            "root_position": [row for row in np.asarray(motion.base_pos, dtype=np.float64)],
-            "root_quaternion": [row for row in quat],
-            "fps": float(motion.fps),
-        }
         safe = name.replace("/", "_")
-        np.save(folder / f"{safe}.npy", np.array(data, dtype=object), allow_pickle=True)
+        with open(folder / f"{safe}.npy", "wb") as fh:
+            np.savez(
+                fh,
+                joints_list=np.array(list(joint_names), dtype=str),
+                joint_positions=np.asarray(motion.joint_pos, dtype=np.float64)[:, index],
+                root_position=np.asarray(motion.base_pos, dtype=np.float64),
+                root_quaternion=quat,
+                fps=np.float64(motion.fps),
+            )
         weights[safe] = float(len(motion.joint_pos))
     total = sum(weights.values())
     return {k: v / total for k, v in weights.items()}
@@ -89,10 +92,49 @@ class AmpEnvView:
         return getattr(self._env, name)
 
 
+class _Dataset:
+    """One clip file read without pickle, answering ``.item()`` as amp-rsl-rl expects."""
+
+    def __init__(self, path: str) -> None:
+        with np.load(path, allow_pickle=False) as npz:
+            self.data = {
+                "joints_list": [str(j) for j in npz["joints_list"]],
+                "joint_positions": list(npz["joint_positions"]),
+                "root_position": npz["root_position"],
+                "root_quaternion": npz["root_quaternion"],
+                "fps": float(npz["fps"]),
+            }
+
+    def item(self) -> dict[str, Any]:
+        return self.data
+
+
+class _SafeNumpy:
+    """numpy as amp-rsl-rl's motion loader sees it: ``load`` reads gmpctl's pickle-free
+    clip files (whatever ``allow_pickle`` the caller asks for); everything else is numpy."""
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(np, name)
+
+    @staticmethod
+    def load(path: Any, *args: Any, **kwargs: Any) -> _Dataset:
+        return _Dataset(str(path))
+
+
+def safe_loader() -> None:
+    """Make amp-rsl-rl's motion loader read clip files without unpickling (idempotent)."""
+    from amp_rsl_rl.utils import motion_loader
+
+    if not isinstance(motion_loader.np, _SafeNumpy):
+        motion_loader.np = _SafeNumpy()  # type: ignore[assignment]
+
+
 def runner_class() -> type:
     """amp-rsl-rl's ``AMPOnPolicyRunner``, keeping each iteration's AMP figures (style and
     task reward, discriminator loss and accuracies) in ``last_amp`` for gmpctl's history."""
     from amp_rsl_rl.runners import AMPOnPolicyRunner
+
+    safe_loader()
 
     class Runner(AMPOnPolicyRunner):
         def __init__(self, *args: Any, **kwargs: Any) -> None:
