@@ -23,7 +23,7 @@ def test_a_planted_payload_does_not_run(tmp_path: Path) -> None:
     marker = tmp_path / "ran.txt"
     path = tmp_path / "checkpoint.pt"
     torch.save({"actor_state_dict": {}, "infos": _Payload(marker)}, path)
-    with pytest.raises(InputError, match="checkpoint.pt: not a tensor-only checkpoint"):
+    with pytest.raises(InputError, match=r"checkpoint\.pt: not a tensor-only checkpoint"):
         load_checkpoint(path)
     with pytest.raises(InputError, match="not a tensor-only checkpoint"):
         resume_runner(object(), path, "cpu")
@@ -35,7 +35,7 @@ def test_plain_state_dicts_load_and_other_files_are_refused(tmp_path: Path) -> N
     torch.save({"w": torch.ones(2), "infos": {"history": [{"a": 1.0}]}}, path)
     assert load_checkpoint(path)["w"].tolist() == [1.0, 1.0]
     (tmp_path / "junk.pt").write_bytes(b"junk")
-    with pytest.raises(InputError, match="junk.pt"):
+    with pytest.raises(InputError, match=r"junk\.pt"):
         load_checkpoint(tmp_path / "junk.pt")
     torch.save([torch.ones(1)], tmp_path / "list.pt")
     with pytest.raises(InputError, match="expected a dict"):

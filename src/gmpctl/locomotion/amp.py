@@ -126,7 +126,7 @@ def safe_loader() -> None:
     from amp_rsl_rl.utils import motion_loader
 
     if not isinstance(motion_loader.np, _SafeNumpy):
-        motion_loader.np = _SafeNumpy()  # type: ignore[assignment]
+        motion_loader.np = _SafeNumpy()
 
 
 def runner_class() -> type:
