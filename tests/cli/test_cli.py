@@ -42,8 +42,17 @@ def test_version() -> None:
 
 def test_artifacts_subcommands_exist() -> None:
     res = gmpctl("artifacts", "--help")
-    for sub in ("ls", "show", "lineage", "verify", "gc"):
+    for sub in ("ls", "show", "lineage", "verify", "gc", "export", "import"):
         assert sub in res.stdout
+
+
+def test_artifacts_ls_on_a_missing_folder_or_a_file_exits_2(tmp_path: Path) -> None:
+    for store, message in ((tmp_path / "nowhere", "no such store"), (tmp_path / "f", "a file")):
+        if message == "a file":
+            store.write_text("x")
+        res = gmpctl("artifacts", "ls", store=store)
+        assert res.returncode == 2 and message in res.stderr
+        assert res.stderr.count("\n") == 1
 
 
 def test_artifacts_ls_json_on_empty_store(tmp_path: Path) -> None:

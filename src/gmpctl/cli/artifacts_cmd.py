@@ -38,6 +38,10 @@ def ls(
     """List artifacts, oldest first."""
     out = Output(as_json)
     _check_kind(kind)
+    if store.exists() and not store.is_dir():
+        raise InputError(f"--store {store}: a file, not a store folder")
+    if not store.exists():
+        raise InputError(f"--store {store}: no such store folder (a stage creates it)")
     st = ArtifactStore(store)
     arts = [a.summary() for a in st.artifacts(kind)]
     broken = [{"path": str(p), "error": e} for p, e in st.broken(kind)]

@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import glob
 import os
+import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -264,7 +265,9 @@ def run_parallel(
                     on_clip(res)
     else:
         ctx = get_context("fork" if os.name == "posix" else "spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        with ProcessPoolExecutor(
+            max_workers=workers, mp_context=ctx, initializer=_die_with_parent
+        ) as pool:
             futures = {pool.submit(_task, task): task for task in tasks}
             for future in as_completed(futures):
                 task = futures[future]
@@ -274,6 +277,24 @@ def run_parallel(
                         on_clip(res)
     kinds = ["original", "mirror"] if config.mirror else ["original"]
     return [res for p in paths for kind in kinds for res in done[(str(p), kind)]]
+
+
+def _die_with_parent() -> None:
+    """Pool worker start-up: on Linux, ask the kernel to kill this worker when the parent
+    dies (a SIGKILLed ``gmpctl retarget`` would otherwise leave its workers blocked
+    forever)."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+    import signal
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() == 1:  # the parent died before the request took effect
+        os._exit(1)
 
 
 def scalar(value: Any) -> float:
