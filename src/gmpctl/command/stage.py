@@ -28,6 +28,7 @@ from gmpctl.command.encoder import CommandEncoder
 from gmpctl.command.env import LatentEnv, RewardConfig
 from gmpctl.command.figures import TrackingConfig, naturalness, targets_met, tracking
 from gmpctl.command.ppo import PPOConfig, train_ppo
+from gmpctl.core.checkpoint import load_checkpoint
 from gmpctl.core.errors import InputError
 from gmpctl.core.motion import Motion
 from gmpctl.core.runs import copy_tensorboard
@@ -259,7 +260,7 @@ def load_command(store: ArtifactStore, art: Artifact, device: str = "cpu") -> Co
         raise InputError(f"{art.ref}: its prior artifact is not in store {store.root}")
     prior = load_prior(prior_art, device)
     sizes = json.loads(art.file("encoder.json").read_text(encoding="utf-8"))
-    state = torch.load(art.file("encoder.pt"), weights_only=True, map_location="cpu")
+    state = load_checkpoint(art.file("encoder.pt"), label=f"{art.ref}: encoder.pt")
     encoder = CommandEncoder(
         int(sizes["feature_dim"]),
         int(sizes["latent_dim"]),

@@ -20,7 +20,15 @@ def _first_line(exc: BaseException) -> str:
     return (text.splitlines()[0] if text else type(exc).__name__)[:160]
 
 
-def load_checkpoint(path: Path, device: str = "cpu", label: str | None = None) -> dict[str, Any]:
+def load_tensors(path: Path, device: str = "cpu", label: str | None = None) -> Any:
+    """Whatever tensor or container of tensors ``path`` holds, read as tensors only."""
+    state = load_checkpoint(path, device, label, expect_dict=False)
+    return state
+
+
+def load_checkpoint(
+    path: Path, device: str = "cpu", label: str | None = None, *, expect_dict: bool = True
+) -> Any:
     """The dict in ``path``, read as tensors only; anything else is an
     :class:`~gmpctl.core.errors.InputError` naming ``label`` (default: the path)."""
     name = label or str(path)
@@ -37,7 +45,7 @@ def load_checkpoint(path: Path, device: str = "cpu", label: str | None = None) -
         raise InputError(f"{name}: not a tensor-only checkpoint ({_first_line(exc)})") from None
     except OSError as exc:
         raise InputError(f"{name}: cannot read: {exc.strerror or _first_line(exc)}") from None
-    if not isinstance(state, dict):
+    if expect_dict and not isinstance(state, dict):
         raise InputError(f"{name}: expected a dict of state dicts, found {type(state).__name__}")
     return state
 

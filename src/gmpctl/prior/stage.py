@@ -22,6 +22,7 @@ import numpy as np
 import torch
 from pydantic import BaseModel, ConfigDict, Field
 
+from gmpctl.core.checkpoint import load_checkpoint, load_tensors
 from gmpctl.core.errors import InputError
 from gmpctl.core.features import FeatureLayout, FloatArray
 from gmpctl.core.motion import Motion
@@ -256,10 +257,19 @@ def load_prior(art: Artifact, device: str = "cpu") -> Prior:
     )
     train = TrainConfig.model_validate(art.manifest.config["train"])
     model = MotionCVAE(layout.dim, train.model)
-    model.load_state_dict(torch.load(art.file("model.pt"), weights_only=True, map_location="cpu"))
+    weights = load_checkpoint(art.file("model.pt"), label=f"{art.ref}: model.pt")
+    try:
+        model.load_state_dict(weights)
+    except RuntimeError as exc:
+        raise InputError(
+            f"{art.ref}: model.pt does not fit the recorded model config "
+            f"({str(exc).splitlines()[0][:160]})"
+        ) from None
     model.to(device).eval()
-    norm = torch.load(art.file("normalisation.pt"), weights_only=True, map_location="cpu")
-    pool = torch.load(art.file("start_frames.pt"), weights_only=True, map_location="cpu")
+    norm = load_checkpoint(art.file("normalisation.pt"), label=f"{art.ref}: normalisation.pt")
+    pool = load_tensors(art.file("start_frames.pt"), label=f"{art.ref}: start_frames.pt")
+    if not isinstance(pool, torch.Tensor) or "mean" not in norm or "std" not in norm:
+        raise InputError(f"{art.ref}: normalisation.pt or start_frames.pt has the wrong contents")
     return Prior(
         model,
         norm["mean"].float().to(device),

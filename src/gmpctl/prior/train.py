@@ -23,6 +23,7 @@ from typing import Any
 import torch
 from pydantic import BaseModel, ConfigDict, Field
 
+from gmpctl.core.checkpoint import load_checkpoint
 from gmpctl.core.errors import InputError
 from gmpctl.core.runs import TENSORBOARD_DIR
 from gmpctl.prior.loss import cvae_loss, kl_per_dim
@@ -201,7 +202,7 @@ def save_checkpoint(
 def _load_checkpoint(
     path: Path, model: MotionCVAE, optim: torch.optim.Optimizer, device: str
 ) -> tuple[int, list[dict[str, float]]]:
-    state = torch.load(path, weights_only=True, map_location=device)
+    state = load_checkpoint(path, device)
     model.load_state_dict(state["model"])
     optim.load_state_dict(state["optim"])
     keys = ("loss", "reconstruction", "kl", "lr", "beta", "p_sample")
