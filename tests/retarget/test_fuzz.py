@@ -3,6 +3,7 @@ read or refused with an InputError, never another exception (bounded in time for
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 from hypothesis import HealthCheck, given, settings
@@ -79,10 +80,8 @@ def mutants(draw: st.DrawFn) -> str:
 def test_the_parser_reads_or_refuses_every_mutant(tmp_path_factory, text: str) -> None:  # type: ignore[no-untyped-def]
     path: Path = tmp_path_factory.mktemp("fuzz") / "clip.bvh"
     path.write_text(text)
-    try:
+    with contextlib.suppress(InputError):
         parse_bvh(path)
-    except InputError:
-        pass
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -90,7 +89,5 @@ def test_the_parser_reads_or_refuses_every_mutant(tmp_path_factory, text: str) -
 def test_preprocessing_reads_or_refuses_every_mutant(tmp_path_factory, text: str) -> None:  # type: ignore[no-untyped-def]
     path: Path = tmp_path_factory.mktemp("fuzz") / "clip.bvh"
     path.write_text(text)
-    try:
+    with contextlib.suppress(InputError):
         preprocess_clip(path, "unitree_g1")
-    except InputError:
-        pass
