@@ -122,3 +122,26 @@ def test_randomization_off_keeps_the_nominal_model(scene: Scene) -> None:
     assert (env.added_mass == 0.0).all()
     a, b = env.get_observations()["policy"], env.get_observations()["policy"]
     torch.testing.assert_close(a, b)  # no observation noise
+
+
+def test_a_reference_of_another_robot_or_rate_is_refused() -> None:
+    from types import SimpleNamespace
+
+    from gmpctl.core.errors import InputError
+    from gmpctl.core.features import FeatureLayout
+    from gmpctl.core.robot_profile import load_robot_profile
+    from gmpctl.locomotion.config import TaskConfig
+    from gmpctl.locomotion.env import LocomotionEnv
+
+    g1 = load_robot_profile("unitree_g1")
+    h1 = load_robot_profile("unitree_h1")
+
+    def layout(profile, fps: float) -> SimpleNamespace:  # type: ignore[no-untyped-def]
+        keys = tuple(profile.keypoints)
+        feet = (profile.feet.left.keypoint, profile.feet.right.keypoint)
+        joints = tuple(profile.joints.active)
+        return SimpleNamespace(layout=FeatureLayout(joints, keys, feet, fps, profile.name))
+
+    for ref, message in ((layout(h1, 50.0), "active joints"), (layout(g1, 30.0), "30 fps")):
+        with pytest.raises(InputError, match=message):
+            LocomotionEnv(g1, TaskConfig(), num_envs=1, seed=0, reference=ref, nthread=1)  # type: ignore[arg-type]

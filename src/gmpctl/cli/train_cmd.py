@@ -125,12 +125,14 @@ def train(
         raise InputError(f"--anchor {anchor!r}: expected one of {', '.join(_ANCHORS)}")
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     from gmpctl.command.commands import CommandConfig
+    from gmpctl.command.stage import command_profile
     from gmpctl.core.device import resolve_device
     from gmpctl.core.store import ArtifactStore
     from gmpctl.locomotion.config import Randomization, TaskConfig
     from gmpctl.locomotion.stage import TrainStageConfig, run_train
     from gmpctl.locomotion.train import PPOSettings
 
+    robot = command_profile(ArtifactStore(store), command)  # the robot the prior learnt
     task = TaskConfig(
         guidance=guidance,  # type: ignore[arg-type]
         r_dof=not no_r_dof,
@@ -139,11 +141,11 @@ def train(
         start_from_motion=start_from_motion,
         command_curriculum=not no_curriculum,
         anchor=anchor,  # type: ignore[arg-type]
-        commands=CommandConfig.from_profile("unitree_g1"),
+        commands=CommandConfig.from_profile(robot),
         randomization=Randomization.off() if no_randomization else Randomization(),
     )
     ppo = PPOSettings(num_envs=num_envs, max_iterations=max_iterations, max_minutes=max_minutes)
-    config = TrainStageConfig(task=task, ppo=ppo, threads=threads)
+    config = TrainStageConfig(profile=robot, task=task, ppo=ppo, threads=threads)
     with progress(out, "train", max_iterations, _describe) as on_chunk:
         art, reused = run_train(
             command,

@@ -85,6 +85,24 @@ class ObsLayout:
         return {"policy": [list(b) for b in self.policy], "critic": [list(b) for b in self.critic]}
 
 
+def _check_reference(layout: Any, profile: RobotProfile) -> None:
+    """The reference must describe this robot at this control rate."""
+    from gmpctl.core.errors import InputError
+
+    rate = 1.0 / (profile.physics.timestep * profile.physics.decimation)
+    if tuple(layout.joint_names) != tuple(profile.joints.active):
+        raise InputError(
+            f"the reference motion's joints ({len(layout.joint_names)}, profile "
+            f"{layout.profile or '?'!r}) are not robot {profile.name!r}'s active joints "
+            f"({len(profile.joints.active)}) in its order"
+        )
+    if abs(float(layout.fps) - rate) > 1e-6:
+        raise InputError(
+            f"the reference motion runs at {layout.fps:g} fps; robot {profile.name!r} is "
+            f"controlled at {rate:g} Hz (physics.timestep x decimation)"
+        )
+
+
 class LocomotionEnv(VecEnv):
     """Batched MuJoCo locomotion environments (an rsl-rl ``VecEnv``)."""
 
@@ -108,6 +126,8 @@ class LocomotionEnv(VecEnv):
         self.scene = scene or build_scene(profile)
         self.backend = backend or MujocoBatchBackend(self.scene.model, num_envs, nthread)
         self.reference = reference if config.guidance == "gmp" else None
+        if self.reference is not None:
+            _check_reference(self.reference.layout, profile)
         self.starts = starts if config.start_from_motion > 0 else None
         self.gait_source: str | None = None
         if config.gait and config.guidance == "gmp":
