@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -131,6 +132,11 @@ def train_policy(
         runner = make_runner(env, config, run_dir, device, amp)
         done, history = 0, []
         path = run_dir / CHECKPOINT
+        if resume and not path.is_file():
+            print(
+                f"gmpctl: no checkpoint in {run_dir} to resume from: training from scratch",
+                file=sys.stderr,
+            )
         if resume and path.is_file():
             infos = resume_runner(runner, path, device)
             done, history = int(infos["iterations"]), list(infos["history"])
