@@ -15,6 +15,8 @@ from gmpctl.cli.options import (
     JsonOpt,
     SeedOpt,
     StoreOpt,
+    TorchThreadsOpt,
+    set_torch_threads,
 )
 from gmpctl.cli.output import Output, artifact_result
 from gmpctl.cli.progress import progress
@@ -77,6 +79,7 @@ def fit_command(
     store: StoreOpt = DEFAULT_STORE_PATH,
     device: DeviceOpt = "cpu",
     seed: SeedOpt = 0,
+    threads: TorchThreadsOpt = 1,
     force: ForceOpt = False,
     as_json: JsonOpt = False,
 ) -> None:
@@ -94,6 +97,7 @@ def fit_command(
     from gmpctl.core.store import ArtifactStore
 
     out = Output(as_json)
+    set_torch_threads(threads)
     check_device_spec(device)
     if method not in _METHODS:
         raise InputError(f"--method {method!r}: expected one of {', '.join(_METHODS)}")

@@ -24,6 +24,28 @@ SeedOpt = Annotated[int, typer.Option("--seed", help="Random seed.")]
 ForceOpt = Annotated[
     bool, typer.Option("--force", help="Recompute even if an identical artifact exists.")
 ]
+TorchThreadsOpt = Annotated[
+    int,
+    typer.Option(
+        "--threads",
+        min=0,
+        help="Torch threads (0: every core). 1 by default: on a shared 2-core machine "
+        "torch's worker threads spinning against other processes made fit-prior epochs "
+        "5-30x slower.",
+    ),
+]
+
+
+def set_torch_threads(threads: int) -> None:
+    """Apply ``--threads`` (0: every core) before a torch stage runs."""
+    import os
+
+    import torch
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    torch.set_num_threads(threads or max(1, cores or 1))
+
+
 ProfileOpt = Annotated[
     str, typer.Option("--profile", help="Robot profile name (see `gmpctl profiles ls`) or file.")
 ]

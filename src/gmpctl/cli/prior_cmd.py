@@ -15,6 +15,8 @@ from gmpctl.cli.options import (
     JsonOpt,
     SeedOpt,
     StoreOpt,
+    TorchThreadsOpt,
+    set_torch_threads,
 )
 from gmpctl.cli.output import Output, artifact_result
 from gmpctl.cli.progress import progress
@@ -87,6 +89,7 @@ def fit_prior(
     store: StoreOpt = DEFAULT_STORE_PATH,
     device: DeviceOpt = "cpu",
     seed: SeedOpt = 0,
+    threads: TorchThreadsOpt = 1,
     force: ForceOpt = False,
     as_json: JsonOpt = False,
 ) -> None:
@@ -103,6 +106,7 @@ def fit_prior(
     from gmpctl.prior.train import preset_config
 
     out = Output(as_json)
+    set_torch_threads(threads)
     check_device_spec(device)
     train = preset_config(preset, **({"epochs": epochs} if epochs else {}))
     config = FitPriorConfig(preset=preset, train=train, holdout=tuple(holdout or ()))
