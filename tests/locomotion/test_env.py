@@ -103,11 +103,20 @@ def test_gmp_reference_steps_in_lockstep_and_is_observed(
     store, command = command_store
     ref = reference_from_artifact(store, command, 3)
     env = make(scene, 3, reference=ref)
-    assert env.obs_layout.policy[-1] == ("reference_next", ref.layout.dim)
+    names = [name for name, _ in env.obs_layout.policy]
+    assert names[-2:] == ["reference_next", "gait"]
+    assert env.obs_layout.policy[-2] == ("reference_next", ref.layout.dim)
     before = ref.state.clone()
     obs, _, _, _ = env.step(torch.zeros(3, 21))
     assert not torch.allclose(ref.state, before)
-    torch.testing.assert_close(obs["policy"][:, -ref.layout.dim :], ref.state)
+    d = ref.layout.dim
+    torch.testing.assert_close(obs["policy"][:, -d - 4 : -4], ref.state)
+    # the gait block: the reference's next contacts and sole heights (in units of 8 cm)
+    from gmpctl.locomotion.gait import reference_gait
+
+    contact, height = reference_gait(ref.layout, ref.raw(), env.foot_key, env.sole)
+    torch.testing.assert_close(obs["policy"][:, -4:-2], contact.float())
+    torch.testing.assert_close(obs["policy"][:, -2:], height / 0.08)
     terms = env.rewards()
     assert {"joint_pos", "keypoint_pos"} <= set(terms)
     assert ((terms["joint_pos"] > 0) & (terms["joint_pos"] <= 1.0)).all()
