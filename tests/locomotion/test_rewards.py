@@ -108,11 +108,15 @@ def test_air_time_contact_filter_and_spurious_touchdowns(scene: Scene) -> None:
     env.air_time = torch.tensor([[0.02, 0.0], [0.3, 0.0]])
     env.last_contact = torch.zeros(2, 2, dtype=torch.bool)
     env.contact = torch.tensor([[True, True], [True, True]])
-    # env 0: a one-step flicker after a real contact costs; env 1: a foot never seen on
-    # the floor since the reset (it started 1 mm up) earns nothing at its first touchdown
+    # env 0: a short flicker after a real contact earns nothing (no negative part); env 1:
+    # a foot never seen on the floor since the reset (it started 1 mm up) earns nothing
     env.seen_contact = torch.tensor([[True, True], [False, False]])
     t = env.rewards()
-    assert t["feet_air_time"][0] == pytest.approx(20.0 * (0.02 - 0.25), rel=1e-5)
+    assert t["feet_air_time"][0] == 0.0
+    assert t["feet_air_time"][1] == 0.0
+    env.air_time = torch.tensor([[0.3, 0.0], [0.3, 0.0]])
+    t = env.rewards()
+    assert t["feet_air_time"][0] == pytest.approx(20.0 * (0.3 - 0.25), rel=1e-5)
     assert t["feet_air_time"][1] == 0.0
     # a contact lost for one step still counts as contact (filter: now or last step)
     env.contact = torch.zeros(2, 2, dtype=torch.bool)

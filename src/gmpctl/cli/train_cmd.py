@@ -77,7 +77,7 @@ def train(
         typer.Option(
             "--anchor",
             help="drift: the reference rolls out on its own, re-anchored to the robot at "
-            "resets and when the robot's joints are more than 1 rad away; continuous: "
+            "resets and when the robot's joints are more than 2 rad away; continuous: "
             "re-anchored every step (one frame ahead of the robot: pays for standing); "
             "reset: re-anchored at resets only.",
         ),

@@ -286,7 +286,7 @@ class RegularizationRewards(_Strict):
     )
     feet_air_time: RewardTerm = Field(
         description="Reward at a (contact-filtered) touchdown while commanded to move: "
-        "min(T_air, `rewards.feet_air_time_cap`) - `rewards.feet_air_time_target`."
+        "max(0, min(T_air, `rewards.feet_air_time_cap`) - `rewards.feet_air_time_target`)."
     )
     no_fly: RewardTerm = Field(
         description="Reward for a support pattern: exactly one foot on the floor while "

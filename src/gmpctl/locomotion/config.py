@@ -70,9 +70,11 @@ class TaskConfig(_Model):
         "wherever the robot is, which pays for standing); reset: re-anchored at resets only.",
     )
     reanchor_error: float = Field(
-        default=1.0,
+        default=2.0,
         gt=0,
-        description="drift anchor: joint-angle distance (rad, L2) that re-anchors.",
+        description="drift anchor: joint-angle distance (rad, L2 over the joints) that "
+        "re-anchors. At 1.0 the policy's own exploration noise crossed it: 89% of the G1's "
+        "environments re-anchored every step, i.e. the continuous anchor.",
     )
     start_from_motion: float = Field(
         default=0.5,

@@ -501,7 +501,8 @@ class LocomotionEnv(VecEnv):
         air_time = self.air_time
         if rw.feet_air_time_cap is not None:
             air_time = air_time.clamp(max=rw.feet_air_time_cap)
-        air = ((air_time - rw.feet_air_time_target) * first_contact).sum(dim=1) * moving
+        gain = (air_time - rw.feet_air_time_target).clamp(min=0.0)  # no negative part
+        air = (gain * first_contact).sum(dim=1) * moving
         on_floor = contact.sum(dim=1)
         support = torch.where(moving, on_floor == 1, on_floor == 2).float()
         self._lin_kernel = torch.exp(-err_lin / float(task.lin_vel_tracking.sigma or 1.0))
