@@ -22,7 +22,12 @@ import matplotlib.pyplot as plt
 from gmpctl.core.store import ArtifactStore
 
 OUT = Path(__file__).resolve().parents[1] / "docs" / "images" / "train_curves.png"
-KEYS = ("episode_length_s", "reward.lin_vel_tracking", "tracking.lin_vel_error")
+KEYS = (
+    "episode_length_s",
+    "reward.lin_vel_tracking",
+    "tracking.lin_vel_error",
+    "reward.joint_pos",
+)
 
 
 def _variant(task: dict) -> str:
@@ -31,7 +36,7 @@ def _variant(task: dict) -> str:
     parts = [guidance]
     if guidance == "gmp":
         parts.append(f"anchor {task.get('anchor', 'reset')}")
-        parts += [f"no {t}" for t in ("r_dof", "r_keypos") if task.get(t) is False]
+        parts += [f"no {t}" for t in ("r_dof", "r_keypos", "gait") if task.get(t) is False]
     return ", ".join(parts)
 
 
@@ -42,11 +47,12 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args()
     store = ArtifactStore(args.store)
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    fig, axes = plt.subplots(1, 4, figsize=(16, 3.6))
     titles = (
         "mean episode length (s)",
         "lin. velocity tracking reward / step",
         "lin. velocity error (m/s)",
+        "joint-angle guidance reward / step",
     )
     for ref in args.refs:
         art = store.resolve(ref, "policy")
