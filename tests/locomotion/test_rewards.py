@@ -88,8 +88,8 @@ def test_feet_air_time_and_no_fly(scene: Scene) -> None:
     env.last_contact = torch.zeros(2, 2, dtype=torch.bool)
     env.contact = torch.ones(2, 2, dtype=torch.bool)
     t = env.rewards()
-    # G1 profile: min(T_air, cap 0.4) - target 0.25, weight 20
-    assert t["feet_air_time"][0] == pytest.approx(20.0 * (0.4 - 0.25), rel=1e-5)
+    # G1 profile: min(T_air, cap 0.4) - target 0.1, weight 20
+    assert t["feet_air_time"][0] == pytest.approx(20.0 * (0.4 - 0.1), rel=1e-5)
     assert t["feet_air_time"][1] == 0.0  # standing command: no stepping reward
     # support: single support pays while moving, double support while standing
     assert t["no_fly"].tolist() == pytest.approx([0.0, 0.8])
@@ -116,7 +116,7 @@ def test_air_time_contact_filter_and_spurious_touchdowns(scene: Scene) -> None:
     assert t["feet_air_time"][1] == 0.0
     env.air_time = torch.tensor([[0.3, 0.0], [0.3, 0.0]])
     t = env.rewards()
-    assert t["feet_air_time"][0] == pytest.approx(20.0 * (0.3 - 0.25), rel=1e-5)
+    assert t["feet_air_time"][0] == pytest.approx(20.0 * (0.3 - 0.1), rel=1e-5)
     assert t["feet_air_time"][1] == 0.0
     # a contact lost for one step still counts as contact (filter: now or last step)
     env.contact = torch.zeros(2, 2, dtype=torch.bool)
