@@ -40,6 +40,13 @@ def test_export_then_import_gives_the_same_artifacts(tmp_path: Path) -> None:
     assert dst.by_id(motion.manifest.id) is None
     # a second import finds them present and changes nothing
     assert all(not new for _, new in import_bundle(dst, bundle))
+    # a store whose artifact of the same id holds other bytes refuses the bundle
+    other = ArtifactStore(tmp_path / "other")
+    make_artifact(other, name="m", kind="motion", content="motion")
+    make_artifact(other, name="p", kind="prior", inputs=[motion], content="PRIOR")
+    with pytest.raises(InputError, match="whose files differ"):
+        import_bundle(other, bundle)
+    assert other.by_id(policy.manifest.id) is None
 
 
 def _rewrite(bundle: Path, out: Path, edit) -> None:  # type: ignore[no-untyped-def]

@@ -118,21 +118,34 @@ def import_bundle(store: ArtifactStore, bundle: Path) -> list[tuple[Artifact, bo
             raise InputError(f"{bundle}: holds no artifact")
         out: list[tuple[Artifact, bool]] = []
         with file_lock(store.root / LOCK_FILE):
+            present = {a.manifest.id: store.by_id(a.manifest.id) for a in arts}
+            for art in arts:  # every check before anything moves
+                m, have = art.manifest, present[art.manifest.id]
+                if have is not None and _hashes(have) != _hashes(art):
+                    raise InputError(
+                        f"{bundle}: {m.ref} ({m.id[:12]}): the store holds an artifact with "
+                        "this id whose files differ (the same stage and config gave other "
+                        "bytes there); import into another store (--store)"
+                    )
+                target = store.root / m.kind / art.path.name
+                if have is None and target.exists():
+                    raise InputError(f"{bundle}: {target} exists and is not artifact {m.id[:12]}")
             for art in arts:
-                m = art.manifest
-                have = store.by_id(m.id)
+                m, have = art.manifest, present[art.manifest.id]
                 if have is not None:
                     out.append((have, False))
                     continue
                 target = store.root / m.kind / art.path.name
                 target.parent.mkdir(parents=True, exist_ok=True)
-                if target.exists():
-                    raise InputError(f"{bundle}: {target} exists and is not artifact {m.id[:12]}")
                 os.replace(art.path, target)
                 out.append((Artifact(m, target), True))
         return out
     finally:
         shutil.rmtree(draft, ignore_errors=True)
+
+
+def _hashes(art: Artifact) -> dict[str, str]:
+    return {f.path: f.sha256 for f in art.manifest.files}
 
 
 def _unpack(bundle: Path, into: Path) -> None:
