@@ -13,6 +13,7 @@ import contextlib
 import io
 import os
 import shutil
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -25,7 +26,7 @@ from gmpctl.core.errors import InputError
 from gmpctl.core.runs import copy_tensorboard
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.config import TaskConfig
-from gmpctl.locomotion.train import AmpData, PPOSettings, train_policy
+from gmpctl.locomotion.train import CHECKPOINT, AmpData, PPOSettings, train_policy
 
 STAGE = "train"
 #: Bump when the algorithm changes what it outputs for the same config.
@@ -85,13 +86,13 @@ def run_train(
     if found is not None and not force and not resume:
         return found, True
     began = time.perf_counter()
-    run_dir = (
-        store.root / RUNS_DIR / STAGE / run_folder(store, config, seed, artifact_name, command)
-    )
-    run_dir = run_dir / f"rank{rank}"
+    run_name = run_folder(store, config, seed, artifact_name, command)
+    run_dir = store.root / RUNS_DIR / STAGE / run_name / f"rank{rank}"
     if not resume and run_dir.exists():
         shutil.rmtree(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
+    if resume and not (run_dir / CHECKPOINT).is_file():
+        _checkpoint_from_artifact(store, run_name, run_dir / CHECKPOINT)
     profile = load_robot_profile(config.profile)
     n = config.ppo.num_envs
     reference = (
@@ -124,7 +125,9 @@ def run_train(
     if rank != 0:
         raise SystemExit(0)
     with store.draft(plan, seed=seed, device=device, force=force or resume) as draft:
-        runner.save(str(draft.file("model.pt")), infos={"history": history})
+        done = int(history[-1]["iteration"]) if history else 0
+        infos = {"iterations": done, "history": history, "env": env.curriculum_state()}
+        runner.save(str(draft.file("model.pt")), infos=infos)  # a checkpoint: resumable
         export_policy(runner, env, draft.file, command.manifest.id if reference else None)
         copy_tensorboard(run_dir, draft.file)
         draft.metrics.update(
@@ -137,10 +140,23 @@ def run_train(
                 "final": history[-1] if history else {},
                 "world_size": int(os.getenv("WORLD_SIZE", "1")),
                 "train_seconds": round(time.perf_counter() - began, 2),
+                "run": run_name,
             }
         )
     assert draft.artifact is not None
     return draft.artifact, False
+
+
+def _checkpoint_from_artifact(store: ArtifactStore, run_name: str, target: Path) -> None:
+    """Seed an empty run folder from the furthest policy artifact of the same run (its
+    ``model.pt`` is a full checkpoint): ``--resume`` then continues a run on a machine that
+    has the artifact (e.g. imported from a bundle) but not the run folder."""
+    runs = [a for a in store.artifacts("policy") if a.manifest.metrics.get("run") == run_name]
+    if not runs:
+        return
+    best = max(runs, key=lambda a: float(a.manifest.metrics.get("env_steps") or 0.0))  # type: ignore[arg-type]
+    shutil.copyfile(best.file("model.pt"), target)
+    print(f"gmpctl: resuming run {run_name} from {best.ref}", file=sys.stderr)
 
 
 def run_folder(

@@ -139,7 +139,8 @@ def train_policy(
             )
         if resume and path.is_file():
             infos = resume_runner(runner, path, device)
-            done, history = int(infos["iterations"]), list(infos["history"])
+            history = list(infos["history"])
+            done = int(infos.get("iterations", history[-1]["iteration"] if history else 0))
             env.load_curriculum_state(infos.get("env"))
         resumed_from = done
         began_all = time.perf_counter() - (history[-1]["wall_s"] if history else 0.0)

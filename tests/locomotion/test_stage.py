@@ -1,0 +1,39 @@
+"""The train stage: a run resumes with any budget, snapshots, and continues on a machine
+that only has the policy artifact (e.g. imported from a bundle)."""
+
+from __future__ import annotations
+
+import shutil
+
+from gmpctl.core.store import Artifact, ArtifactStore
+from gmpctl.locomotion.config import Randomization, TaskConfig
+from gmpctl.locomotion.stage import RUNS_DIR, TrainStageConfig, run_train
+from gmpctl.locomotion.train import PPOSettings
+
+
+def _config(iterations: int) -> TrainStageConfig:
+    ppo = PPOSettings(
+        num_envs=4, steps_per_env=4, max_iterations=iterations, checkpoint_every=1, hidden=(16,)
+    )
+    task = TaskConfig(randomization=Randomization.off(), start_from_motion=0.0)
+    return TrainStageConfig(task=task, ppo=ppo, threads=1)
+
+
+def test_resume_continues_snapshots_and_restarts_from_an_artifact(
+    command_store: tuple[ArtifactStore, Artifact],
+) -> None:
+    store, command = command_store
+    first, _ = run_train(command.ref, _config(2), store, name="resumable")
+    assert first.manifest.metrics["iterations"] == 2
+    # a larger budget continues the same run
+    longer, _ = run_train(command.ref, _config(3), store, name="resumable", resume=True)
+    iterations = [h["iteration"] for h in longer.manifest.metrics["history"]]
+    assert iterations == [1.0, 2.0, 3.0]
+    # a budget at or below the checkpoint's writes it as it is (a snapshot)
+    snap, _ = run_train(command.ref, _config(1), store, name="resumable", resume=True)
+    assert snap.manifest.metrics["iterations"] == 3
+    # without the run folder, --resume starts from the furthest artifact of the run
+    shutil.rmtree(store.root / RUNS_DIR)
+    again, _ = run_train(command.ref, _config(4), store, name="resumable", resume=True)
+    iterations = [h["iteration"] for h in again.manifest.metrics["history"]]
+    assert iterations == [1.0, 2.0, 3.0, 4.0]
