@@ -119,7 +119,8 @@ def test_gmp_reference_steps_in_lockstep_and_is_observed(
     torch.testing.assert_close(obs["policy"][:, -2:], height / 0.08)
     terms = env.rewards()
     assert {"joint_pos", "keypoint_pos"} <= set(terms)
-    assert ((terms["joint_pos"] > 0) & (terms["joint_pos"] <= 1.0)).all()
+    weight = PROFILE.rewards.guidance.joint_pos.weight
+    assert ((terms["joint_pos"] > 0) & (terms["joint_pos"] <= weight)).all()
     ablated = make(scene, 3, reference=reference_from_artifact(store, command, 3), r_dof=False)
     assert "joint_pos" not in ablated.rewards()
 
