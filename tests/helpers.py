@@ -62,3 +62,14 @@ def write_clips(
             draft.file("weights.txt").write_text("not motion")
     assert draft.artifact is not None
     return draft.artifact
+
+
+class Payload:
+    """Pickles into a call that writes ``marker``: planted in a file a loader must not
+    execute, it proves that nothing ran when ``marker`` stays absent."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self) -> tuple:  # type: ignore[type-arg]
+        return (Path.write_text, (self.marker, "ran"))

@@ -9,20 +9,13 @@ import torch
 
 from gmpctl.core.checkpoint import load_checkpoint, resume_runner
 from gmpctl.core.errors import InputError
-
-
-class _Payload:
-    def __init__(self, marker: Path) -> None:
-        self.marker = marker
-
-    def __reduce__(self) -> tuple:
-        return (Path.write_text, (self.marker, "ran"))
+from helpers import Payload
 
 
 def test_a_planted_payload_does_not_run(tmp_path: Path) -> None:
     marker = tmp_path / "ran.txt"
     path = tmp_path / "checkpoint.pt"
-    torch.save({"actor_state_dict": {}, "infos": _Payload(marker)}, path)
+    torch.save({"actor_state_dict": {}, "infos": Payload(marker)}, path)
     with pytest.raises(InputError, match=r"checkpoint\.pt: not a tensor-only checkpoint"):
         load_checkpoint(path)
     with pytest.raises(InputError, match="not a tensor-only checkpoint"):

@@ -18,6 +18,7 @@ from gmpctl.locomotion.amp import write_dataset
 from gmpctl.locomotion.config import Randomization, TaskConfig
 from gmpctl.locomotion.env import LocomotionEnv
 from gmpctl.locomotion.frames import quat_rotate_inverse
+from helpers import Payload
 
 PROFILE = load_robot_profile("unitree_g1")
 NAMES = list(PROFILE.joints.active)
@@ -57,14 +58,6 @@ def test_expert_data_round_trips_through_amp_rsl_rl(
         assert np.median(np.abs(obs[:, 2 * j : 2 * j + 3] - v_body)) < 0.05, name
 
 
-class _Payload:
-    def __init__(self, marker: Path) -> None:
-        self.marker = marker
-
-    def __reduce__(self) -> tuple:
-        return (Path.write_text, (self.marker, "ran"))
-
-
 def test_a_pickled_clip_file_cannot_run_code(tmp_path: Path) -> None:
     from amp_rsl_rl.utils import AMPLoader
 
@@ -72,7 +65,7 @@ def test_a_pickled_clip_file_cannot_run_code(tmp_path: Path) -> None:
 
     safe_loader()
     marker = tmp_path / "ran.txt"
-    np.save(tmp_path / "evil.npy", np.array(_Payload(marker), dtype=object), allow_pickle=True)
+    np.save(tmp_path / "evil.npy", np.array(Payload(marker), dtype=object), allow_pickle=True)
     with pytest.raises(ValueError, match="pickle"):
         AMPLoader(
             device="cpu",
