@@ -49,12 +49,12 @@ gmpctl play command:unitree_g1 --schedule '0:0,0,0; 2:1.0,0,0; 6:1.0,0,0.3; 9:0,
   --seconds 11 --video out/command_schedule.mp4 --mcap out/command_schedule.mcap
 gmpctl play policy:unitree_g1-gmp --schedule '0:0; 1:0.5; 2:1.0; 3:1.5' --seconds 4 \
   --video out/policy_rollout.mp4 --plot out/policy_velocity_tracking.png
-echo "== the pretrained walking policy (pretrained/, trained on this project's 2-core CPU): import, walk"
+echo "== the pretrained run (pretrained/, 11 M steps on this project's 2-core CPU; it stands, it does not walk yet): import, roll out"
 # its own store: the demo's prior and encoder above have the same ids as the bundled ones
 # (same stages and configs) but not necessarily the same bytes (another machine)
 PRETRAINED="${STORE}-pretrained"
 gmpctl artifacts import pretrained/g1-gmp-walk.tar.xz --store "$PRETRAINED"
 gmpctl play policy:g1-gmp-walk --store "$PRETRAINED" \
   --schedule '0:0; 2:0.5; 7:1.0; 12:1.0,0,0.3; 17:0' --seconds 20 \
-  --video out/walk.mp4 --plot out/walk_tracking.png --mcap out/walk.mcap
+  --plot out/pretrained_tracking.png --mcap out/pretrained.mcap
 echo "demo done: artifacts in $STORE; videos, MCAP logs and the tracking plots in out/"
