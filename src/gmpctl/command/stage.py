@@ -274,25 +274,23 @@ def load_command(store: ArtifactStore, art: Artifact, device: str = "cpu") -> Co
 
 def command_profile(store: ArtifactStore, ref: str | None) -> str:
     """The robot profile of the command artifact ``ref`` names (its prior's robot)."""
-    from gmpctl.core.features import FeatureLayout
-
     art = store.named_or_newest(ref, "command", "run `gmpctl fit-command` first")
     parents = [i for i in art.manifest.inputs if i.kind == "prior"]
     prior = store.by_id(parents[0].id) if parents else None
     if prior is None:
         raise InputError(f"{art.ref}: its prior artifact is not in store {store.root}")
-    layout = FeatureLayout.from_dict(
-        json.loads(prior.file("layout.json").read_text(encoding="utf-8"))
-    )
-    return layout.profile or "unitree_g1"
+    return _layout_profile(prior)
 
 
 def training_profile(store: ArtifactStore, ref: str | None) -> str:
     """The robot profile of the prior ``ref`` names (for the command ranges)."""
+    return _layout_profile(input_prior(store, ref))
+
+
+def _layout_profile(prior: Artifact) -> str:
     from gmpctl.core.features import FeatureLayout
 
-    art = input_prior(store, ref)
     layout = FeatureLayout.from_dict(
-        json.loads(art.file("layout.json").read_text(encoding="utf-8"))
+        json.loads(prior.file("layout.json").read_text(encoding="utf-8"))
     )
     return layout.profile or "unitree_g1"

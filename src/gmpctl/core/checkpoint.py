@@ -22,8 +22,7 @@ def _first_line(exc: BaseException) -> str:
 
 def load_tensors(path: Path, device: str = "cpu", label: str | None = None) -> Any:
     """Whatever tensor or container of tensors ``path`` holds, read as tensors only."""
-    state = load_checkpoint(path, device, label, expect_dict=False)
-    return state
+    return load_checkpoint(path, device, label, expect_dict=False)
 
 
 def load_checkpoint(

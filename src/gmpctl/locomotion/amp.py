@@ -9,8 +9,8 @@ What gmpctl supplies:
   amp-rsl-rl's dataset fields (one file per clip: ``joints_list``, ``joint_positions``,
   ``root_position``, ``root_quaternion`` in xyzw, ``fps``) into the run folder, as plain
   arrays in numpy's ``.npz`` container under amp-rsl-rl's ``<name>.npy`` file names, never
-  pickled; amp-rsl-rl's loader reads them through :func:`safe_loader` (its own
-  ``np.load(allow_pickle=True)`` is never reached, so no file can run code);
+  pickled; amp-rsl-rl's loader reads them through :func:`safe_loader`, which gives it a
+  ``load`` that opens plain arrays only, so no file can run code;
 * the AMP observation of the environment (``amp`` group, :func:`amp_observation`): joint
   positions, joint velocities, base linear and angular velocity in the base frame, the
   layout amp-rsl-rl's loader builds from the data (``body_fixed`` velocities);

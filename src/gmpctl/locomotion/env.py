@@ -532,18 +532,17 @@ class LocomotionEnv(VecEnv):
         if scale != 1.0:
             for key in PENALTIES:
                 terms[key] = terms[key] * scale
+        ref = self.reference.raw() if self.reference is not None else None
         if self.gait_source is not None:
             g = rw.gait
-            raw = self.reference.raw() if self.reference is not None else None
-            ref_contact, ref_height = self.gait_targets(raw)
+            ref_contact, ref_height = self.gait_targets(ref)
             terms["gait_contact"] = g.contact_match.weight * gait.contact_match(
                 contact, ref_contact
             )
             terms["gait_foot_height"] = g.foot_height.weight * gait.foot_height_kernel(
                 self.foot_heights(), ref_height, float(g.foot_height.sigma or 1.0)
             )
-        if self.reference is not None:
-            ref = self.reference.raw()
+        if self.reference is not None and ref is not None:
             s = self.reference.layout.slices
             q_ref = ref[:, s["q"]]
             p_ref = ref[:, s["p_key"]]
