@@ -6,7 +6,8 @@ Usage: ``python scripts/walk_check.py policy:REF [--store artifacts] [--robust 3
    ``0:0; 2:0.5; 7:1.0; 12:1.0,0,0.3; 17:0`` (20 s). Per segment, over its last 3 s: mean
    forward speed (heading frame) and yaw rate against the command; in the 1.0 m/s
    segment: lift-offs per second of each foot and the median swing apex (sole height
-   above the floor, m); whether it fell.
+   above the floor, m); whether it fell. With GMP guidance, per segment also the
+   reference's mean forward speed and the robot's mean joint distance (L2, rad) to it.
 2. ``--robust N`` rollouts of the same schedule *with* the training's domain
    randomisation, pushes and observation noise: how many fell.
 
@@ -68,14 +69,18 @@ def check(store: ArtifactStore, ref: str, robust: int, seed: int = 0) -> dict:
         if hi <= lo:
             segments.append({"start_s": t0, "command": list(cmd), "reached": False})
             continue
-        segments.append(
-            {
-                "start_s": t0,
-                "command": list(cmd),
-                "vx_mean": round(float(vx[lo:hi].mean()), 3),
-                "yaw_rate_mean": round(float(wz[lo:hi].mean()), 3),
-            }
-        )
+        seg = {
+            "start_s": t0,
+            "command": list(cmd),
+            "vx_mean": round(float(vx[lo:hi].mean()), 3),
+            "yaw_rate_mean": round(float(wz[lo:hi].mean()), 3),
+        }
+        if r.reference is not None:  # what the GMP reference did, and how far the robot was
+            ref = r.reference[lo:hi]
+            seg["reference_vx_mean"] = round(float(ref[:, s["v_base"].start].mean()), 3)
+            gap = np.linalg.norm(m.joint_pos[lo:hi] - ref[:, s["q"]], axis=1)
+            seg["joint_distance_to_reference_rad"] = round(float(gap.mean()), 3)
+        segments.append(seg)
     profile = load_robot_profile(m.metadata.get("profile", "unitree_g1"))
     soles = [f.sole_height for f in (profile.feet.left, profile.feet.right)]
     lo, hi = round(7 * fps), min(round(12 * fps), n)
