@@ -133,3 +133,33 @@ def test_corrupted_manifest_exits_2(tmp_path: Path) -> None:
 def test_unknown_option_is_usage_error(tmp_path: Path) -> None:
     res = gmpctl("artifacts", "ls", "--bogus", store=tmp_path)
     assert res.returncode == 2 and res.stdout == ""
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (("train", "--num-envs", "0"), "--num-envs"),
+        (("retarget", "--workers", "-1"), "--workers"),
+        (("train", "--max-iterations", "0"), "--max-iterations"),
+        (("retarget", "x.bvh", "--alpha", "abc"), "--alpha"),
+        (("artifacts", "ls", "--bogus"), "--bogus"),
+        (("no-such-command",), "no-such-command"),
+        (("--progress", "loud", "artifacts", "ls"), "--progress"),
+    ],
+)
+def test_usage_errors_give_one_line_and_with_json_one_object(
+    tmp_path: Path, args: tuple[str, ...], needle: str
+) -> None:
+    plain = gmpctl(*args, store=tmp_path)
+    assert plain.returncode == 2 and plain.stdout == ""
+    lines = plain.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and lines[0].startswith("error: "), lines
+    res = gmpctl(*args, "--json", store=tmp_path)
+    assert res.returncode == 2
+    body = one_json(res.stdout)
+    assert body["ok"] is False and body["exit_code"] == 2 and needle in body["error"]
+
+
+def test_a_group_without_a_command_prints_its_help() -> None:
+    res = gmpctl("artifacts")
+    assert res.returncode == 2 and "gmpctl artifacts [OPTIONS] COMMAND" in res.stdout + res.stderr

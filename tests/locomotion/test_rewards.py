@@ -200,7 +200,7 @@ def test_reference_is_re_anchored_to_the_robot_at_a_reset(
     torch.testing.assert_close(env.ref_next[0], ref.state[0])
 
 
-@pytest.mark.parametrize("anchor", ["continuous", "reset", "drift"])
+@pytest.mark.parametrize("anchor", ["continuous", "reset", "drift", "interval"])
 def test_reference_follows_the_anchor_mode_between_resets(
     scene: Scene, command_store: tuple[ArtifactStore, Artifact], anchor: str
 ) -> None:
@@ -237,6 +237,48 @@ def test_drift_anchor_re_anchors_only_the_robots_that_drifted(
     start = torch.stack((before[0], ref.normalise(env.features(kv))[1]))
     expected = ref.model.decode(ref.encoder(env.command, start), start)
     torch.testing.assert_close(ref.state, expected, rtol=1e-5, atol=1e-5)
+
+
+def test_interval_anchor_re_anchors_on_its_period_and_when_drifted(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+    ref = reference_from_artifact(store, command, 2)
+    env = make(scene, reference=ref, anchor="interval", reanchor_every_s=0.1, reanchor_error=100.0)
+    env.step(torch.zeros(2, J))
+    env.episode_length_buf[:] = torch.tensor([3, 1])  # after the step: 4 and 2
+    before = ref.state.clone()
+    keypoints = env.keypoints.clone()
+    env.step(torch.zeros(2, J))
+    torch.testing.assert_close(  # neither is due: both roll out on their own
+        ref.state, ref.model.decode(ref.encoder(env.command, before), before), rtol=1e-5, atol=1e-5
+    )
+    before = ref.state.clone()
+    keypoints = env.keypoints.clone()
+    env.step(torch.zeros(2, J))  # env 0 reaches step 5: re-anchored; env 1 (3) is not
+    kv = (env.keypoints - keypoints) / env.dt
+    start = torch.stack((ref.normalise(env.features(kv))[0], before[1]))
+    expected = ref.model.decode(ref.encoder(env.command, start), start)
+    torch.testing.assert_close(ref.state, expected, rtol=1e-5, atol=1e-5)
+
+
+def test_features_constant_in_the_data_are_held_at_their_constant(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+    ref = reference_from_artifact(store, command, 2)
+    env = make(scene, reference=ref)
+    names = ref.layout.names
+    pelvis_v = [names.index(f"v_key.pelvis.{a}") for a in "xyz"]
+    assert ref.constant[pelvis_v].all()  # the base keypoint's velocity relative to the base
+    assert not ref.constant[names.index("q.left_knee_joint")]
+    raw = env.features()
+    raw[:, pelvis_v] += 0.012  # a measured robot frame, 12 mm/s off the constant
+    z = ref.normalise(raw)
+    assert torch.count_nonzero(z[:, pelvis_v]) == 0
+    knee = names.index("q.left_knee_joint")
+    expected = (raw[:, knee] - ref.mean[knee]) / ref.std[knee]
+    torch.testing.assert_close(z[:, knee], expected)
 
 
 def test_gait_terms_pay_for_stepping_with_the_clock(scene: Scene) -> None:

@@ -37,3 +37,32 @@ def test_resume_continues_snapshots_and_restarts_from_an_artifact(
     again, _ = run_train(command.ref, _config(4), store, name="resumable", resume=True)
     iterations = [h["iteration"] for h in again.manifest.metrics["history"]]
     assert iterations == [1.0, 2.0, 3.0, 4.0]
+
+
+def test_init_from_warm_starts_a_new_run_from_a_policy(
+    command_store: tuple[ArtifactStore, Artifact],
+) -> None:
+
+    from gmpctl.core.checkpoint import load_checkpoint
+
+    store, command = command_store
+    source, _ = run_train(command.ref, _config(2), store, name="warm-source")
+    warm, _ = run_train(command.ref, _config(1), store, name="warm", init_from=source.ref)
+    cold, _ = run_train(command.ref, _config(1), store, name="cold", seed=1)
+    m = warm.manifest.metrics
+    assert [i.id for i in warm.manifest.inputs] == [command.manifest.id, source.manifest.id]
+    assert m["iterations"] == 1  # a new run: its own iterations
+    assert m["init_from"] == source.ref
+    assert m["init_env_steps"] == source.manifest.metrics["env_steps"] == 32
+    assert m["total_env_steps"] == 32 + 16
+    src = load_checkpoint(source.file("model.pt"))["actor_state_dict"]
+    got = load_checkpoint(warm.file("model.pt"))["actor_state_dict"]
+    base = load_checkpoint(cold.file("model.pt"))["actor_state_dict"]
+    key = next(k for k in src if k.endswith("weight"))
+    # one PPO iteration moves the weights a little from the source's, far less than
+    # another seed's fresh initialisation is from them
+    moved = (got[key] - src[key]).abs().mean()
+    assert moved < 0.25 * (base[key] - src[key]).abs().mean()
+    # the observation normaliser came along: it goes on counting from the source's samples
+    count = "obs_normalizer.count"
+    assert got[count] == src[count] + base[count]

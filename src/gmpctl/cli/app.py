@@ -45,8 +45,23 @@ def _root(
             "(recorded in the outputs' provenance).",
         ),
     ] = False,
+    progress: Annotated[
+        str | None,
+        typer.Option(
+            "--progress",
+            help="Progress of the training stages on stderr: auto (a bar on a terminal, "
+            "nothing otherwise), bar, plain (one line per checkpoint/epoch: logs, CI) or off. "
+            "Default: $GMPCTL_PROGRESS or auto.",
+        ),
+    ] = None,
 ) -> None:
     """Retarget mocap, fit the motion prior and command encoder, train, evaluate and play."""
+    if progress is not None:
+        from gmpctl.cli.progress import MODES, PROGRESS_ENV
+
+        if progress not in MODES:
+            raise InputError(f"--progress {progress!r}: expected one of {', '.join(MODES)}")
+        os.environ[PROGRESS_ENV] = progress
     if no_verify:
         from gmpctl.core.provenance import NO_VERIFY_ENV
 
@@ -59,16 +74,24 @@ app.add_typer(profiles_cmd.app, name="profiles")
 
 
 def _fail(exc: BaseException, code: int, message: str) -> None:
-    if json_mode():
+    if json_mode() or "--json" in sys.argv[1:]:  # also before the command parsed its options
         emit_json({"ok": False, "exit_code": code, "error": message, "type": type(exc).__name__})
     sys.stderr.write(f"error: {message}\n")
     sys.exit(code)
 
 
+def _usage_error(exc: Exception) -> bool:
+    """Whether ``exc`` is a command-line usage error raised by typer's (vendored) click:
+    those carry exit code 2 and a ``format_message``."""
+    return getattr(exc, "exit_code", None) == 2 and callable(getattr(exc, "format_message", None))
+
+
 def main() -> None:
     """Entry point: map gmpctl's errors to the exit-code contract (0 ok, 2 bad input, 1 failure)."""
     try:
-        app()
+        code = app(standalone_mode=False)
+    except typer.Abort as exc:
+        _fail(exc, 130, "interrupted")
     except InputError as exc:
         _fail(exc, 2, str(exc))
     except GmpctlError as exc:
@@ -76,7 +99,17 @@ def main() -> None:
     except KeyboardInterrupt as exc:
         _fail(exc, 130, "interrupted")
     except Exception as exc:  # internal failure: keep the traceback for bug reports on demand
+        if _usage_error(exc):  # a bad option or value, an unknown command (typer's click)
+            ctx = getattr(exc, "ctx", None)
+            where = ctx.command_path if ctx is not None else "gmpctl"
+            message = " ".join(exc.format_message().split())  # type: ignore[attr-defined]
+            if not message and ctx is not None:  # a group called without a command
+                sys.stderr.write(ctx.get_help() + "\n")
+                sys.exit(2)
+            _fail(exc, 2, f"{where}: {message} (see {where} --help)")
         if os.environ.get("GMPCTL_DEBUG"):
             traceback.print_exc()
         hint = "" if os.environ.get("GMPCTL_DEBUG") else " (set GMPCTL_DEBUG=1 for the traceback)"
         _fail(exc, 1, f"internal error: {type(exc).__name__}: {exc}{hint}")
+    else:
+        sys.exit(code if isinstance(code, int) else 0)

@@ -1,7 +1,14 @@
-"""One progress bar for the training stages: a rich bar on stderr when interactive."""
+"""Progress of the training stages on stderr: a rich bar when stderr is a terminal, one
+plain line per chunk/epoch/iteration with ``gmpctl --progress plain`` (logs, CI), or none.
+
+The mode: ``gmpctl --progress {auto,bar,plain,off}`` or the ``GMPCTL_PROGRESS`` variable;
+``auto`` (the default) is ``bar`` on a terminal and ``off`` otherwise."""
 
 from __future__ import annotations
 
+import os
+import sys
+import time
 from collections.abc import Callable
 from contextlib import nullcontext
 from typing import Any
@@ -10,13 +17,44 @@ from gmpctl.cli.output import Output
 
 Describe = Callable[[dict[str, float]], str]
 
+#: Environment variable holding the progress mode (``gmpctl --progress`` sets it).
+PROGRESS_ENV = "GMPCTL_PROGRESS"
+MODES = ("auto", "bar", "plain", "off")
+
+
+def mode(out: Output) -> str:
+    """The progress mode in force: ``bar``, ``plain`` or ``off``."""
+    chosen = os.environ.get(PROGRESS_ENV, "auto")
+    if chosen not in MODES:
+        chosen = "auto"
+    if chosen == "auto":
+        return "bar" if out.interactive else "off"
+    return chosen
+
 
 def progress(out: Output, label: str, total: int, describe: Describe, offset: int = 0) -> Any:
     """A context giving the callback ``(done, record)`` of a training loop, or ``None``
-    when not interactive; ``done + offset`` is the bar's position."""
-    if not out.interactive:
+    when progress is off; ``done + offset`` is the position out of ``total``."""
+    chosen = mode(out)
+    if chosen == "off":
         return nullcontext(None)
+    if chosen == "plain":
+        return nullcontext(_Lines(label, total, describe, offset).update)
     return _Bar(out, label, total, describe, offset)
+
+
+class _Lines:
+    """One line per update on stderr, flushed: ``train 25/900 12 s  episode 3.1 s ...``."""
+
+    def __init__(self, label: str, total: int, describe: Describe, offset: int):
+        self.label, self.total, self.describe, self.offset = label, total, describe, offset
+        self.began = time.perf_counter()
+
+    def update(self, done: int, record: dict[str, float]) -> None:
+        seconds = time.perf_counter() - self.began
+        line = f"{self.label} {done + self.offset}/{self.total} {seconds:.0f} s  "
+        sys.stderr.write(line + self.describe(record) + "\n")
+        sys.stderr.flush()
 
 
 class _Bar:

@@ -17,7 +17,7 @@ from gmpctl.core.errors import InputError
 from gmpctl.core.refs import REF_HELP
 
 _GUIDANCE = ("gmp", "none", "amp", "clock")
-_ANCHORS = ("drift", "reset", "continuous")
+_ANCHORS = ("drift", "reset", "continuous", "interval")
 
 
 def train(
@@ -79,9 +79,33 @@ def train(
             help="drift: the reference rolls out on its own, re-anchored to the robot at "
             "resets and when the robot's joints are more than 2 rad away; continuous: "
             "re-anchored every step (one frame ahead of the robot: pays for standing); "
-            "reset: re-anchored at resets only.",
+            "reset: re-anchored at resets only; interval: as drift and also every "
+            "--reanchor-every s (the reference keeps the robot's own gait phase).",
         ),
     ] = "drift",
+    reanchor_every: Annotated[
+        float,
+        typer.Option(
+            "--reanchor-every", min=0.02, help="interval anchor: seconds between anchors."
+        ),
+    ] = 0.5,
+    curriculum_vx_start: Annotated[
+        float,
+        typer.Option(
+            "--curriculum-vx-start", min=0.1, help="First upper bound of the forward command, m/s."
+        ),
+    ] = 0.6,
+    entropy_coef: Annotated[
+        float, typer.Option("--entropy-coef", min=0.0, help="PPO entropy bonus.")
+    ] = 0.01,
+    init_from: Annotated[
+        str | None,
+        typer.Option(
+            "--init-from",
+            help="Warm start: a new run whose actor and critic start from this policy's "
+            "weights (same observations and actions); optimiser and curricula start afresh.",
+        ),
+    ] = None,
     no_randomization: Annotated[
         bool,
         typer.Option(
@@ -141,10 +165,17 @@ def train(
         start_from_motion=start_from_motion,
         command_curriculum=not no_curriculum,
         anchor=anchor,  # type: ignore[arg-type]
+        reanchor_every_s=reanchor_every,
+        curriculum_vx_start=curriculum_vx_start,
         commands=CommandConfig.from_profile(robot),
         randomization=Randomization.off() if no_randomization else Randomization(),
     )
-    ppo = PPOSettings(num_envs=num_envs, max_iterations=max_iterations, max_minutes=max_minutes)
+    ppo = PPOSettings(
+        num_envs=num_envs,
+        max_iterations=max_iterations,
+        max_minutes=max_minutes,
+        entropy_coef=entropy_coef,
+    )
     config = TrainStageConfig(profile=robot, task=task, ppo=ppo, threads=threads)
     with progress(out, "train", max_iterations, _describe) as on_chunk:
         art, reused = run_train(
@@ -157,6 +188,7 @@ def train(
             resume=resume,
             name=name,
             on_chunk=on_chunk,
+            init_from=init_from,
         )
     m: dict[str, Any] = dict(art.manifest.metrics)
     final = m.get("final", {})

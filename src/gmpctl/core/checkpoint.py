@@ -68,3 +68,18 @@ def resume_runner(runner: Any, path: Path, device: str) -> dict[str, Any]:
     except (KeyError, RuntimeError, TypeError, ValueError) as exc:
         raise InputError(f"{path}: not a checkpoint of this run ({_first_line(exc)})") from None
     return infos
+
+
+def init_weights(runner: Any, path: Path, device: str) -> None:
+    """Start an rsl-rl ``OnPolicyRunner``'s actor and critic (observation normalisers
+    included) from the checkpoint ``path``; the optimiser and iteration stay fresh."""
+    state = load_checkpoint(path, device)
+    alg = runner.alg
+    if hasattr(alg, "discriminator"):
+        raise InputError(f"{path}: warm starts are not supported for the AMP runner")
+    try:
+        alg.load(state, {"actor": True, "critic": True}, True)
+    except (KeyError, RuntimeError, TypeError, ValueError) as exc:
+        raise InputError(
+            f"{path}: its networks do not fit this task ({_first_line(exc)})"
+        ) from None

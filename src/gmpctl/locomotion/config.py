@@ -9,7 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from gmpctl.command.commands import CommandConfig
 
 Guidance = Literal["gmp", "none", "amp", "clock"]
-Anchor = Literal["reset", "continuous", "drift"]
+Anchor = Literal["reset", "continuous", "drift", "interval"]
 
 
 class _Model(BaseModel):
@@ -67,7 +67,11 @@ class TaskConfig(_Model):
         "re-anchored to the robot's measured state at resets and whenever the robot's "
         "joints are farther than reanchor_error from it; continuous: re-anchored every "
         "step, m_{t+1} = f(c, m_t) of the robot's own m_t (a reference one frame ahead of "
-        "wherever the robot is, which pays for standing); reset: re-anchored at resets only.",
+        "wherever the robot is, which pays for standing); reset: re-anchored at resets only; "
+        "interval: as drift, and also re-anchored every reanchor_every_s of an episode, "
+        "so the reference's gait phase is the "
+        "robot's own (what the prior would do next from where the robot is, over the "
+        "next interval).",
     )
     reanchor_error: float = Field(
         default=2.0,
@@ -75,6 +79,12 @@ class TaskConfig(_Model):
         description="drift anchor: joint-angle distance (rad, L2 over the joints) that "
         "re-anchors. At 1.0 the policy's own exploration noise crossed it: 89% of the G1's "
         "environments re-anchored every step, i.e. the continuous anchor.",
+    )
+    reanchor_every_s: float = Field(
+        default=0.5,
+        gt=0,
+        description="interval anchor: re-anchor every this many seconds of an episode "
+        "(counted from the episode's start, so environments are staggered).",
     )
     start_from_motion: float = Field(
         default=0.5,

@@ -624,9 +624,12 @@ class LocomotionEnv(VecEnv):
         if self.reference is not None:
             live = (~dones).nonzero().flatten()
             anchor = self.config.anchor
-            if anchor == "drift":
+            if anchor in ("drift", "interval"):
                 q_ref = self.reference.raw()[live][:, self.reference.layout.slices["q"]]
                 far = (self.dof_pos[live] - q_ref).norm(dim=1) > self.config.reanchor_error
+                if anchor == "interval":
+                    every = max(1, round(self.config.reanchor_every_s / self.dt))
+                    far |= self.episode_length_buf[live] % every == 0
                 log["/reference/reanchor_rate"] = far.float().mean()
                 live_far = live[far]
                 self.reference.anchor(live_far, self.features(kv)[live_far])

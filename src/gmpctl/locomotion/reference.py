@@ -22,6 +22,7 @@ from __future__ import annotations
 import torch
 
 from gmpctl.command.encoder import CommandEncoder
+from gmpctl.core.features import MIN_STD
 from gmpctl.prior.figures import Prior
 
 
@@ -34,10 +35,18 @@ class ReferenceGenerator:
         self.mean, self.std = prior.mean.float().to(device), prior.std.float().to(device)
         self.layout = prior.layout
         self.state = torch.zeros(num_envs, prior.layout.dim, device=device)
+        self.constant = self.std <= MIN_STD * (1 + 1e-6)
+        """Features constant in the training motion (the base keypoint's own position and
+        velocity relative to the base): their std is floored at ``MIN_STD``, so a robot's
+        measured value a few mm/s off the constant would be tens of stds out of the data."""
 
     def normalise(self, raw: torch.Tensor) -> torch.Tensor:
-        """Raw features -> the prior's normalised features."""
-        return (raw - self.mean) / self.std
+        """Raw features -> the prior's normalised features; features constant in the
+        training motion are set to their constant (a measured robot frame is slightly off
+        it: the base keypoint's velocity 0.012 m/s off zero was 15 stds, and the prior's
+        next frame from it was 3.2 rad away from the robot's joints)."""
+        z = (raw - self.mean) / self.std
+        return torch.where(self.constant, torch.zeros_like(z), z)
 
     def raw(self) -> torch.Tensor:
         """``(B, D)`` raw features of the current reference frames."""

@@ -61,14 +61,22 @@ def run_train(
     resume: bool = False,
     name: str | None = None,
     on_chunk: Callable[[int, dict[str, float]], None] | None = None,
+    init_from: str | None = None,
 ) -> tuple[Artifact, bool]:
-    """Train the policy; returns the artifact and whether an identical one was reused."""
+    """Train the policy; returns the artifact and whether an identical one was reused.
+
+    ``init_from`` (a policy ref): a new run whose actor and critic (with their observation
+    normalisers) start from that policy's weights, not from scratch (a warm start; the
+    optimiser, iteration count and curricula start afresh). The policy is an input of
+    the new artifact, and ``init_env_steps`` records the steps it had been trained for."""
     from gmpctl.core.robot_profile import load_robot_profile
     from gmpctl.locomotion.env import LocomotionEnv
     from gmpctl.locomotion.export import export_policy
     from gmpctl.locomotion.reference import reference_from_artifact
 
     command = input_command(store, ref)
+    init = store.resolve(init_from, "policy") if init_from else None
+    inputs = [command] if init is None else [command, init]
     rank = int(os.getenv("RANK", "0"))
     if config.task.guidance == "amp" and int(os.getenv("WORLD_SIZE", "1")) > 1:
         raise InputError("--guidance amp: amp-rsl-rl's runner trains on one process; drop torchrun")
@@ -80,13 +88,13 @@ def run_train(
         stage=STAGE,
         stage_version=STAGE_VERSION,
         config=recorded,
-        inputs=[command],
+        inputs=inputs,
     )
     found = store.existing(plan)
     if found is not None and not force and not resume:
         return found, True
     began = time.perf_counter()
-    run_name = run_folder(store, config, seed, artifact_name, command)
+    run_name = run_folder(store, config, seed, artifact_name, inputs)
     run_dir = store.root / RUNS_DIR / STAGE / run_name / f"rank{rank}"
     if not resume and run_dir.exists():
         shutil.rmtree(run_dir)
@@ -121,6 +129,7 @@ def run_train(
         device=device,
         on_chunk=on_chunk,
         amp=amp,
+        init=init.file("model.pt") if init is not None else None,
     )
     if rank != 0:
         raise SystemExit(0)
@@ -141,10 +150,21 @@ def run_train(
                 "world_size": int(os.getenv("WORLD_SIZE", "1")),
                 "train_seconds": round(time.perf_counter() - began, 2),
                 "run": run_name,
+                "init_from": init.ref if init is not None else None,
+                "init_env_steps": _steps(init),
+                "total_env_steps": _steps(init) + float(history[-1]["env_steps"] if history else 0),
             }
         )
     assert draft.artifact is not None
     return draft.artifact, False
+
+
+def _steps(art: Artifact | None) -> float:
+    """The environment steps behind a policy artifact, its warm starts included."""
+    if art is None:
+        return 0.0
+    m = art.manifest.metrics
+    return float(m.get("total_env_steps") or m.get("env_steps") or 0.0)
 
 
 def _checkpoint_from_artifact(store: ArtifactStore, run_name: str, target: Path) -> None:
@@ -160,7 +180,11 @@ def _checkpoint_from_artifact(store: ArtifactStore, run_name: str, target: Path)
 
 
 def run_folder(
-    store: ArtifactStore, config: TrainStageConfig, seed: int, name: str, command: Artifact
+    store: ArtifactStore,
+    config: TrainStageConfig,
+    seed: int,
+    name: str,
+    inputs: Artifact | list[Artifact],
 ) -> str:
     """The run folder of a training run: named by everything that decides it except the
     budget (``max_iterations``, ``max_minutes``) and the physics thread count (runs repeat
@@ -173,7 +197,7 @@ def run_folder(
         stage=STAGE,
         stage_version=STAGE_VERSION,
         config={**config.model_dump(mode="json", exclude=budget), "seed": seed},
-        inputs=[command],
+        inputs=inputs if isinstance(inputs, list) else [inputs],
     )
     return run.folder_name
 

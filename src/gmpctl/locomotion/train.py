@@ -25,7 +25,7 @@ from typing import Any
 import torch
 from pydantic import Field
 
-from gmpctl.core.checkpoint import resume_runner
+from gmpctl.core.checkpoint import init_weights, resume_runner
 from gmpctl.core.ppo import PPOBase, rsl_rl_config
 from gmpctl.core.runs import TENSORBOARD_DIR
 from gmpctl.locomotion.env import LocomotionEnv
@@ -124,8 +124,10 @@ def train_policy(
     device: str = "cpu",
     on_chunk: ChunkCallback | None = None,
     amp: AmpData | None = None,
+    init: Path | None = None,
 ) -> tuple[Any, list[dict[str, float]], int]:
-    """Train; returns the runner, one record per chunk, and the iteration resumed from."""
+    """Train; returns the runner, one record per chunk, and the iteration resumed from.
+    ``init``: a checkpoint whose actor and critic start a run that has none of its own."""
     torch.manual_seed(seed)
     log = (run_dir / LOG_FILE).open("a", encoding="utf-8")
     with contextlib.redirect_stdout(log):
@@ -142,6 +144,8 @@ def train_policy(
             history = list(infos["history"])
             done = int(infos.get("iterations", history[-1]["iteration"] if history else 0))
             env.load_curriculum_state(infos.get("env"))
+        elif init is not None:
+            init_weights(runner, init, device)
         resumed_from = done
         began_all = time.perf_counter() - (history[-1]["wall_s"] if history else 0.0)
         while done < config.max_iterations:
