@@ -164,7 +164,8 @@ def _steps(art: Artifact | None) -> float:
     if art is None:
         return 0.0
     m = art.manifest.metrics
-    return float(m.get("total_env_steps") or m.get("env_steps") or 0.0)
+    steps = m.get("total_env_steps") or m.get("env_steps") or 0.0
+    return float(steps) if isinstance(steps, (int, float)) else 0.0
 
 
 def _checkpoint_from_artifact(store: ArtifactStore, run_name: str, target: Path) -> None:
