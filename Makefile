@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.gmpctl-installed
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test test-all lint typecheck bench clean
+.PHONY: install demo test smoke test-all lint typecheck bench clean
 
 $(STAMP): pyproject.toml constraints-ci.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -22,6 +22,9 @@ test: $(STAMP)  ## lint, type-check and run the default test suite
 	$(BIN)/ruff format --check src tests benchmarks
 	$(BIN)/mypy
 	$(BIN)/pytest -q
+
+smoke:  ## a fresh venv, plain `pip install .`, every stage once (what CI runs after `test`)
+	bash .ci/smoke_plain_install.sh
 
 test-all: $(STAMP)  ## the default suite plus the slow tests
 	$(BIN)/pytest -q -m ''

@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import shutil
 
+from gmpctl.core.runs import RUNS_DIR
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.config import Randomization, TaskConfig
-from gmpctl.locomotion.stage import RUNS_DIR, TrainStageConfig, run_train
+from gmpctl.locomotion.stage import TrainStageConfig, run_train
 from gmpctl.locomotion.train import PPOSettings
 
 

@@ -121,27 +121,50 @@ def gc(
     prune: Annotated[
         bool, typer.Option("--prune", help="Also remove old versions nothing depends on.")
     ] = False,
+    runs: Annotated[
+        bool,
+        typer.Option(
+            "--runs",
+            help="Also remove the run folders (checkpoints, logs) of runs no live process "
+            "owns: finished and killed runs. Their --resume is lost, except train's, which "
+            "restarts from its policy artifact.",
+        ),
+    ] = False,
     dry_run: Annotated[bool, typer.Option("--dry-run", help="Only list what would go.")] = False,
     store: StoreOpt = DEFAULT_STORE_PATH,
     as_json: JsonOpt = False,
 ) -> None:
-    """Remove abandoned drafts of interrupted runs (and, with --prune, unused old versions)."""
+    """Remove abandoned drafts of interrupted runs (with --prune, unused old versions; with
+    --runs, the run folders of runs that are not running). Lists the run folders kept."""
+    from gmpctl.core.runs import run_folders
+
     out = Output(as_json)
     st = ArtifactStore(store)
     paths = st.garbage()
     if prune:
         paths += [a.path for a in prunable(st)]
+    folders = run_folders(st.root)
+    gone = [f for f in folders if runs and not f.live]
+    paths += [f.path for f in gone]
     if not dry_run:
         remove(paths)
     removed = [str(p) for p in paths]
+    kept = [
+        {"path": str(f.path), "live": f.live, "bytes": f.size} for f in folders if f not in gone
+    ]
 
     def human(con: Console) -> None:
         verb = "would remove" if dry_run else "removed"
         con.print(f"{verb} {len(removed)} folder(s)")
         for p in removed:
             con.print(f"  {p}")
+        if kept:
+            total = sum(k["bytes"] for k in kept) / 1e6
+            con.print(f"kept {len(kept)} run folder(s), {total:.1f} MB (--runs removes idle ones)")
+            for k in kept:
+                con.print(f"  {k['path']}{'  (running)' if k['live'] else ''}")
 
-    out.result({"ok": True, "dry_run": dry_run, "removed": removed}, human)
+    out.result({"ok": True, "dry_run": dry_run, "removed": removed, "runs_kept": kept}, human)
 
 
 @app.command("export")

@@ -12,7 +12,6 @@ normalisation and the start frames are read from there. Checkpoints go to
 from __future__ import annotations
 
 import json
-import shutil
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -31,14 +30,13 @@ from gmpctl.command.ppo import PPOConfig, train_ppo
 from gmpctl.core.checkpoint import load_checkpoint
 from gmpctl.core.errors import InputError
 from gmpctl.core.motion import Motion
-from gmpctl.core.runs import copy_tensorboard
+from gmpctl.core.runs import copy_tensorboard, open_run_dir
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.prior.figures import Prior
 
 STAGE = "fit-command"
 #: Bump when the algorithm changes what it outputs for the same config.
 STAGE_VERSION = 1
-RUNS_DIR = "runs"
 
 Method = Literal["ppo", "backprop"]
 IterationCallback = Callable[[int, dict[str, float]], None]
@@ -138,11 +136,7 @@ def make_env(
 
 
 def _run_dir(store: ArtifactStore, folder: str, resume: bool) -> Path:
-    run_dir = store.root / RUNS_DIR / STAGE / folder
-    if not resume and run_dir.exists():
-        shutil.rmtree(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    return run_dir
+    return open_run_dir(store.root, STAGE, folder, resume)
 
 
 def run_fit_command(

@@ -11,6 +11,7 @@ and (GMP) the prior and command encoder the reference observation comes from.
 
 from __future__ import annotations
 
+import inspect
 import json
 from collections.abc import Callable
 from pathlib import Path
@@ -77,7 +78,8 @@ def export_policy(
         plain, (torch.zeros(2, width),), dynamic_shapes=({0: batch},), strict=False
     )
     torch.export.save(program, str(file("policy.pt2")))
-    onnx_model = policy.as_onnx(verbose=False).to("cpu").eval()
+    quiet = {"verbose": False} if "verbose" in inspect.signature(policy.as_onnx).parameters else {}
+    onnx_model = policy.as_onnx(**quiet).to("cpu").eval()  # rsl-rl 5.5.2 dropped `verbose`
     torch.onnx.export(
         onnx_model,
         onnx_model.get_dummy_inputs(),

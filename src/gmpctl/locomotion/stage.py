@@ -23,7 +23,7 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field
 
 from gmpctl.core.errors import InputError
-from gmpctl.core.runs import copy_tensorboard
+from gmpctl.core.runs import copy_tensorboard, open_run_dir
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.config import TaskConfig
 from gmpctl.locomotion.train import CHECKPOINT, AmpData, PPOSettings, train_policy
@@ -31,7 +31,6 @@ from gmpctl.locomotion.train import CHECKPOINT, AmpData, PPOSettings, train_poli
 STAGE = "train"
 #: Bump when the algorithm changes what it outputs for the same config.
 STAGE_VERSION = 2
-RUNS_DIR = "runs"
 
 
 class TrainStageConfig(BaseModel):
@@ -95,10 +94,7 @@ def run_train(
         return found, True
     began = time.perf_counter()
     run_name = run_folder(store, config, seed, artifact_name, inputs)
-    run_dir = store.root / RUNS_DIR / STAGE / run_name / f"rank{rank}"
-    if not resume and run_dir.exists():
-        shutil.rmtree(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
+    run_dir = open_run_dir(store.root, STAGE, f"{run_name}/rank{rank}", resume)
     if resume and not (run_dir / CHECKPOINT).is_file():
         _checkpoint_from_artifact(store, run_name, run_dir / CHECKPOINT)
     profile = load_robot_profile(config.profile)

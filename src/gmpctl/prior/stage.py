@@ -12,7 +12,6 @@ live TensorBoard logs go to ``<store>/runs/fit-prior/<artifact folder>/`` so tha
 from __future__ import annotations
 
 import json
-import shutil
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -27,7 +26,7 @@ from gmpctl.core.errors import InputError
 from gmpctl.core.features import FeatureLayout, FloatArray
 from gmpctl.core.motion import Motion
 from gmpctl.core.motion_artifact import load_motions
-from gmpctl.core.runs import copy_tensorboard
+from gmpctl.core.runs import copy_tensorboard, open_run_dir
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.prior.data import PriorData, prepare
 from gmpctl.prior.figures import (
@@ -51,7 +50,6 @@ from gmpctl.prior.train import (
 STAGE = "fit-prior"
 #: Bump when the algorithm changes what it outputs for the same config.
 STAGE_VERSION = 1
-RUNS_DIR = "runs"
 
 LOSS_CONVENTION = (
     "total = w_rec * MSE (mean over normalised features and batch) + beta * KL "
@@ -98,11 +96,7 @@ def _motions(arts: Sequence[Artifact]) -> dict[str, Motion]:
 
 
 def _run_dir(store: ArtifactStore, folder: str, resume: bool) -> Path:
-    run_dir = store.root / RUNS_DIR / STAGE / folder
-    if not resume and run_dir.exists():
-        shutil.rmtree(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    return run_dir
+    return open_run_dir(store.root, STAGE, folder, resume)
 
 
 def _limits(layout: FeatureLayout) -> tuple[FloatArray, FloatArray]:
