@@ -24,14 +24,19 @@ def test_layout_and_reuse(store: ArtifactStore, make_art) -> None:
     assert [a.ref for a in store.artifacts()] == ["motion:clip@v1"]
 
 
-def test_versions_count_per_name_and_force_bumps(store: ArtifactStore, make_art) -> None:
+def test_versions_count_per_name_and_force_keeps_the_version(
+    store: ArtifactStore, make_art
+) -> None:
     v1 = make_art(config={"a": 1})
     v2 = make_art(config={"a": 2})
     forced = make_art(config={"a": 2}, force=True, content="recomputed")
-    assert (v1.manifest.version, v2.manifest.version, forced.manifest.version) == (1, 2, 3)
-    assert forced.path == v2.path
+    # the same id recomputed is the same artifact: its version (and v2's ref) stay valid
+    assert (v1.manifest.version, v2.manifest.version, forced.manifest.version) == (1, 2, 2)
+    assert forced.path == v2.path and store.resolve(v2.ref).manifest == forced.manifest
     assert (forced.path / "data/payload.txt").read_text() == "recomputed"
-    assert [a.manifest.version for a in store.artifacts()] == [1, 3]
+    assert [a.manifest.version for a in store.artifacts()] == [1, 2]
+    v3 = make_art(config={"a": 3})
+    assert v3.manifest.version == 3
 
 
 def test_exception_inside_draft_leaves_nothing(store: ArtifactStore) -> None:
@@ -83,11 +88,16 @@ if mode == "distinct":
     plan = st.plan(kind="motion", name="shared", stage="t", stage_version=1, config={"i": index})
 else:
     plan = st.plan(kind="prior", name="same", stage="t", stage_version=1, config={"k": 1})
+force = mode == "force"
+if force:
+    plan = st.plan(kind="prior", name="forced", stage="t", stage_version=1, config={"k": 1})
+reused = []
 for _ in range(3):
-    with st.draft(plan) as draft:
+    with st.draft(plan, force=force) as draft:
         draft.file("payload.txt").write_text(str(index if mode == "distinct" else 0) * 10_000)
         time.sleep(0.01 * (index % 3))
-print(draft.artifact.manifest.id)
+    reused.append(draft.reused)
+print(draft.artifact.manifest.id, draft.artifact.ref, sum(reused))
 """
 
 
@@ -100,7 +110,19 @@ def _run_writers(root: Path, mode: str, n: int) -> list[str]:
         )
         for i in range(n)
     ]
-    return [p.communicate(timeout=120)[0].strip() for p in procs]
+    return [p.communicate(timeout=120)[0].strip().split()[0] for p in procs]
+
+
+def _run_writers_full(root: Path, mode: str, n: int) -> list[list[str]]:
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", _WRITER, str(root), str(i), mode],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for i in range(n)
+    ]
+    return [p.communicate(timeout=120)[0].split() for p in procs]
 
 
 def test_concurrent_writers_do_not_corrupt(store: ArtifactStore) -> None:
@@ -112,6 +134,20 @@ def test_concurrent_writers_do_not_corrupt(store: ArtifactStore) -> None:
     assert all(verify_artifact(a) == [] for a in store.artifacts())
     assert len(set(same)) == 1 and len(store.artifacts("prior")) == 1
     assert store.garbage() == []
+
+
+def test_concurrent_writers_print_refs_that_stay_valid_and_report_reuse(
+    store: ArtifactStore,
+) -> None:
+    forced = _run_writers_full(store.root, "force", 4)
+    assert {ref for _, ref, _ in forced} == {"prior:forced@v1"}  # every printed ref resolves
+    assert store.resolve("prior:forced@v1").manifest.id == forced[0][0]
+    assert all(reused == "0" for *_, reused in forced)  # --force: each computed its own
+    plain = _run_writers_full(store.root, "same", 4)
+    # 4 writers x 3 drafts of one id: the first commit writes it, every later one finds it
+    # and says so (reused); none is a new version
+    assert sum(int(r) for *_, r in plain) == 11
+    assert {ref for _, ref, _ in plain} == {"prior:same@v1"}
 
 
 def test_verify_catches_changed_missing_and_extra_files(make_art) -> None:

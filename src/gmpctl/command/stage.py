@@ -218,7 +218,7 @@ def run_fit_command(
             }
         )
     assert draft.artifact is not None
-    return draft.artifact, False
+    return draft.artifact, draft.reused
 
 
 def save_encoder(encoder: CommandEncoder, file: Callable[[str], Path]) -> None:

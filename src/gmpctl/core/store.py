@@ -141,6 +141,9 @@ class Draft:
     force: bool
     metrics: dict[str, MetricValue] = field(default_factory=dict)
     artifact: Artifact | None = None
+    reused: bool = False
+    """Set on commit: another process committed the same id first (without --force), so
+    this draft was dropped and ``artifact`` is that process's."""
 
     def file(self, rel: str) -> Path:
         """Path to write ``rel`` at (parent folders created)."""
@@ -219,14 +222,22 @@ class ArtifactStore:
         plan = draft.plan
         target = self.root / plan.kind / plan.folder_name
         with file_lock(self.root / LOCK_FILE):
-            if (target / MANIFEST_NAME).is_file() and not draft.force:
+            present = (target / MANIFEST_NAME).is_file()
+            if present and not draft.force:
+                draft.reused = True
                 return Artifact(load_manifest(target / MANIFEST_NAME), target)
+            # recomputing an id keeps its version: refs printed for it stay valid
+            version = (
+                load_manifest(target / MANIFEST_NAME).version
+                if present
+                else self._next_version(plan.kind, plan.name)
+            )
             manifest = Manifest(
                 schema_version=SCHEMA_VERSION,
                 kind=plan.kind,  # type: ignore[arg-type]
                 id=plan.id,
                 name=plan.name,
-                version=self._next_version(plan.kind, plan.name),
+                version=version,
                 stage=plan.stage,
                 stage_version=plan.stage_version,
                 created_at=datetime.now(timezone.utc),

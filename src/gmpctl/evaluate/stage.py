@@ -446,4 +446,4 @@ def run_eval(
             reference_frames=report["reference"]["frames"],
         )
     assert draft.artifact is not None
-    return draft.artifact, False
+    return draft.artifact, draft.reused

@@ -152,7 +152,7 @@ def run_train(
             }
         )
     assert draft.artifact is not None
-    return draft.artifact, False
+    return draft.artifact, draft.reused
 
 
 def _steps(art: Artifact | None) -> float:

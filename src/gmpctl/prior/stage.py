@@ -192,7 +192,7 @@ def run_fit_prior(
             _metrics(config, result.history, kl, figs, train_seconds, began, result.resumed_from)
         )
     assert draft.artifact is not None
-    return draft.artifact, False
+    return draft.artifact, draft.reused
 
 
 def _prior(model: MotionCVAE, data: PriorData, device: str) -> Prior:

@@ -358,4 +358,4 @@ def run_retarget(
         results = run_parallel(paths, config, workers, draft.path, on_clip)
         draft.metrics.update(summary_metrics(results, time.perf_counter() - start))
     assert draft.artifact is not None
-    return draft.artifact, False
+    return draft.artifact, draft.reused
