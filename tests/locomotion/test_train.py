@@ -80,3 +80,34 @@ def test_exports_reproduce_the_actor(scene: Scene, tmp_path: Path) -> None:
     assert meta["joint_names"] == list(e.idx.joint_names) and meta["control_rate_hz"] == 50.0
     assert sum(s for _, s in meta["observation_layout"]["policy"]) == obs["policy"].shape[1]
     assert meta["pd_gains"]["left_knee_joint"]["kp"] == PROFILE.gains("left_knee_joint").kp
+
+
+def test_symmetry_augmentation_trains_on_mirrored_batches(
+    scene: Scene, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from gmpctl.locomotion.symmetry import augment
+    from gmpctl.locomotion.train import runner_config
+
+    cfg = TINY.model_copy(update={"max_iterations": 2, "symmetry": True})
+    sym = runner_config(cfg)["algorithm"]["symmetry_cfg"]
+    assert sym["data_augmentation_func"] is augment and sym["use_data_augmentation"] is True
+    assert "symmetry_cfg" not in runner_config(TINY)["algorithm"]
+    seen: list[int] = []
+    e = env(scene)
+    original = augment
+
+    def counting(env: object, obs: object = None, actions: object = None) -> object:
+        out = original(env, obs, actions)  # type: ignore[arg-type]
+        if out[0] is not None:
+            seen.append(int(out[0].batch_size[0]))
+        return out
+
+    import gmpctl.locomotion.symmetry as symmetry
+
+    monkeypatch.setattr(symmetry, "augment", counting)
+    d = tmp_path / "sym"
+    d.mkdir()
+    _, hist, _ = train_policy(e, cfg, seed=0, run_dir=d, resume=False)
+    # every mini-batch (8 envs x 6 steps / 4 mini-batches = 12) doubled by its mirror
+    assert seen and set(seen) == {24}
+    assert hist[-1]["iteration"] == 2.0

@@ -98,6 +98,13 @@ def train(
     entropy_coef: Annotated[
         float, typer.Option("--entropy-coef", min=0.0, help="PPO entropy bonus.")
     ] = 0.01,
+    symmetry: Annotated[
+        bool,
+        typer.Option(
+            "--symmetry",
+            help="Left-right symmetry augmentation (rsl-rl's): each mini-batch plus its mirror.",
+        ),
+    ] = False,
     init_from: Annotated[
         str | None,
         typer.Option(
@@ -145,6 +152,8 @@ def train(
     check_device_spec(device)
     if guidance not in _GUIDANCE:
         raise InputError(f"--guidance {guidance!r}: expected one of {', '.join(_GUIDANCE)}")
+    if symmetry and guidance == "amp":
+        raise InputError("--symmetry: amp-rsl-rl's runner has no symmetry augmentation")
     if anchor not in _ANCHORS:
         raise InputError(f"--anchor {anchor!r}: expected one of {', '.join(_ANCHORS)}")
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
@@ -175,6 +184,7 @@ def train(
         max_iterations=max_iterations,
         max_minutes=max_minutes,
         entropy_coef=entropy_coef,
+        symmetry=symmetry,
     )
     config = TrainStageConfig(profile=robot, task=task, ppo=ppo, threads=threads)
     with progress(out, "train", max_iterations, _describe) as on_chunk:

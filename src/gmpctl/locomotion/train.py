@@ -43,11 +43,28 @@ class PPOSettings(PPOBase):
     max_minutes: float | None = Field(
         default=None, gt=0, description="Stop after the chunk that passes this wall time."
     )
+    symmetry: bool = Field(
+        default=False,
+        description="Left-right symmetry augmentation (rsl-rl's): every mini-batch also "
+        "holds its mirror image, so the policy learns both sides from each sample.",
+    )
 
 
 def runner_config(config: PPOSettings) -> dict[str, Any]:
-    """rsl-rl's train config, with empirical observation normalisation."""
-    return rsl_rl_config(config, obs_normalization=True)
+    """rsl-rl's train config, with empirical observation normalisation; with
+    ``symmetry``, rsl-rl's symmetry augmentation (every mini-batch plus its mirror image,
+    :mod:`gmpctl.locomotion.symmetry`)."""
+    cfg = rsl_rl_config(config, obs_normalization=True)
+    if config.symmetry:
+        from gmpctl.locomotion.symmetry import augment
+
+        cfg["algorithm"]["symmetry_cfg"] = {
+            "data_augmentation_func": augment,
+            "use_data_augmentation": True,
+            "use_mirror_loss": False,
+            "mirror_loss_coeff": 0.0,
+        }
+    return cfg
 
 
 def _runner_class() -> type:
