@@ -159,7 +159,7 @@ def gc(
         for p in removed:
             con.print(f"  {p}")
         if kept:
-            total = sum(k["bytes"] for k in kept) / 1e6
+            total = sum(f.size for f in folders if f not in gone) / 1e6
             con.print(f"kept {len(kept)} run folder(s), {total:.1f} MB (--runs removes idle ones)")
             for k in kept:
                 con.print(f"  {k['path']}{'  (running)' if k['live'] else ''}")
