@@ -67,3 +67,14 @@ def test_init_from_warm_starts_a_new_run_from_a_policy(
     # the observation normaliser came along: it goes on counting from the source's samples
     count = "obs_normalizer.count"
     assert got[count] == src[count] + base[count]
+
+
+def test_settings_added_later_leave_ids_unchanged_at_their_default() -> None:
+    from gmpctl.locomotion.stage import _dump
+
+    plain = _dump(_config(2), {})
+    assert "symmetry" not in plain["ppo"]  # the id of a run made before --symmetry existed
+    with_symmetry = _config(2).model_copy(
+        update={"ppo": _config(2).ppo.model_copy(update={"symmetry": True})}
+    )
+    assert _dump(with_symmetry, {})["ppo"]["symmetry"] is True

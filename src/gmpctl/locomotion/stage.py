@@ -79,7 +79,7 @@ def run_train(
     rank = int(os.getenv("RANK", "0"))
     if config.task.guidance == "amp" and int(os.getenv("WORLD_SIZE", "1")) > 1:
         raise InputError("--guidance amp: amp-rsl-rl's runner trains on one process; drop torchrun")
-    recorded = {**config.model_dump(mode="json", exclude={"ppo": {"max_minutes"}}), "seed": seed}
+    recorded = {**_dump(config, {"ppo": {"max_minutes"}}), "seed": seed}
     artifact_name = name or f"{config.profile}-{config.task.guidance}"
     plan = store.plan(
         kind="policy",
@@ -176,6 +176,22 @@ def _checkpoint_from_artifact(store: ArtifactStore, run_name: str, target: Path)
     print(f"gmpctl: resuming run {run_name} from {best.ref}", file=sys.stderr)
 
 
+#: Settings added after stage version 2 shipped, left out of the recorded config (and so
+#: of the artifact id and the run folder) while at their default: runs and artifacts made
+#: before they existed keep their ids, and ``--resume`` still finds their run folders.
+_LATER_SETTINGS: dict[str, dict[str, Any]] = {"ppo": {"symmetry": False}}
+
+
+def _dump(config: TrainStageConfig, exclude: dict[str, Any]) -> dict[str, Any]:
+    """The recorded form of ``config`` without ``exclude`` and later settings at default."""
+    out = config.model_dump(mode="json", exclude=exclude)
+    for section, defaults in _LATER_SETTINGS.items():
+        for key, default in defaults.items():
+            if out.get(section, {}).get(key, object()) == default:
+                del out[section][key]
+    return out
+
+
 def run_folder(
     store: ArtifactStore,
     config: TrainStageConfig,
@@ -193,7 +209,7 @@ def run_folder(
         name=name,
         stage=STAGE,
         stage_version=STAGE_VERSION,
-        config={**config.model_dump(mode="json", exclude=budget), "seed": seed},
+        config={**_dump(config, budget), "seed": seed},
         inputs=inputs if isinstance(inputs, list) else [inputs],
     )
     return run.folder_name
