@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import shutil
 
+import torch
+
 from gmpctl.core.runs import RUNS_DIR
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.config import Randomization, TaskConfig
@@ -78,3 +80,20 @@ def test_settings_added_later_leave_ids_unchanged_at_their_default() -> None:
         update={"ppo": _config(2).ppo.model_copy(update={"symmetry": True})}
     )
     assert _dump(with_symmetry, {})["ppo"]["symmetry"] is True
+
+
+def test_a_warm_start_can_restart_the_action_noise(
+    command_store: tuple[ArtifactStore, Artifact],
+) -> None:
+    from gmpctl.core.checkpoint import load_checkpoint
+
+    store, command = command_store
+    source, _ = run_train(command.ref, _config(1), store, name="std-source")
+    config = _config(1)
+    config = config.model_copy(
+        update={"ppo": config.ppo.model_copy(update={"warm_start_std": 0.3})}
+    )
+    warm, _ = run_train(command.ref, config, store, name="std-warm", init_from=source.ref)
+    std = load_checkpoint(warm.file("model.pt"))["actor_state_dict"]["distribution.std_param"]
+    assert torch.allclose(std, torch.full_like(std, 0.3), atol=0.02)  # one PPO update on
+    assert warm.manifest.config["ppo"]["warm_start_std"] == 0.3

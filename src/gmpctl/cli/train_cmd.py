@@ -105,6 +105,15 @@ def train(
             help="Left-right symmetry augmentation (rsl-rl's): each mini-batch plus its mirror.",
         ),
     ] = False,
+    init_std: Annotated[
+        float | None,
+        typer.Option(
+            "--init-std",
+            min=0.01,
+            help="Action-noise std to start from (default 1.0; with --init-from: the "
+            "source policy's own unless given).",
+        ),
+    ] = None,
     init_from: Annotated[
         str | None,
         typer.Option(
@@ -185,6 +194,7 @@ def train(
         max_minutes=max_minutes,
         entropy_coef=entropy_coef,
         symmetry=symmetry,
+        **_std_settings(init_std, init_from),
     )
     config = TrainStageConfig(profile=robot, task=task, ppo=ppo, threads=threads)
     with progress(out, "train", max_iterations, _describe) as on_chunk:
@@ -227,6 +237,13 @@ def train(
         con.print(f"  {art.path}")
 
     out.result(payload, human)
+
+
+def _std_settings(init_std: float | None, init_from: str | None) -> dict[str, Any]:
+    """--init-std: a fresh run's initial std, or a warm start's restart std."""
+    if init_std is None:
+        return {}
+    return {"warm_start_std": init_std} if init_from else {"init_std": init_std}
 
 
 def _describe(record: dict[str, float]) -> str:

@@ -14,6 +14,7 @@ on a CPU the process group uses gloo (rsl-rl itself only knows NCCL on CUDA devi
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import sys
 import time
@@ -42,6 +43,12 @@ class PPOSettings(PPOBase):
     max_iterations: int = Field(default=1500, ge=1, description="PPO iterations.")
     max_minutes: float | None = Field(
         default=None, gt=0, description="Stop after the chunk that passes this wall time."
+    )
+    warm_start_std: float | None = Field(
+        default=None,
+        gt=0,
+        description="With --init-from: restart the action noise at this std (every joint) "
+        "instead of keeping the source policy's.",
     )
     symmetry: bool = Field(
         default=False,
@@ -125,6 +132,16 @@ def make_runner(
     return runner_class()(AmpEnvView(env), cfg, log_dir=log_dir, device=device)
 
 
+def set_action_std(runner: Any, std: float) -> None:
+    """Set every joint's action-noise std of the runner's actor to ``std``."""
+    dist = actor_of(runner).distribution
+    with torch.no_grad():
+        if hasattr(dist, "std_param"):
+            dist.std_param.fill_(std)
+        else:
+            dist.log_std_param.fill_(math.log(std))
+
+
 def actor_of(runner: Any) -> Any:
     """The actor network of either runner."""
     alg = runner.alg
@@ -163,6 +180,8 @@ def train_policy(
             env.load_curriculum_state(infos.get("env"))
         elif init is not None:
             init_weights(runner, init, device)
+            if config.warm_start_std is not None:
+                set_action_std(runner, config.warm_start_std)
         resumed_from = done
         began_all = time.perf_counter() - (history[-1]["wall_s"] if history else 0.0)
         while done < config.max_iterations:
