@@ -163,3 +163,64 @@ def test_usage_errors_give_one_line_and_with_json_one_object(
 def test_a_group_without_a_command_prints_its_help() -> None:
     res = gmpctl("artifacts")
     assert res.returncode == 2 and "gmpctl artifacts [OPTIONS] COMMAND" in res.stdout + res.stderr
+
+
+BVH = Path(__file__).resolve().parents[2] / "data" / "mocap" / "cmu_daz_07_03.bvh"
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (("--alpha", "inf"), "solver.alpha"),
+        (("--gamma", "nan"), "solver.gamma"),
+        (("--beta", "1e308"), "beta"),
+        (("--name", "../evil"), "--name"),
+        (("--config", "."), "a directory"),
+    ],
+)
+def test_out_of_range_retarget_settings_exit_2_before_any_work(
+    tmp_path: Path, args: tuple[str, ...], needle: str
+) -> None:
+    store = tmp_path / "store"
+    res = gmpctl("retarget", str(BVH), *args, "--json", store=store, cwd=tmp_path)
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], lines
+    assert one_json(res.stdout)["exit_code"] == 2
+    assert not (store / ".tmp").exists()  # refused before a draft was opened
+
+
+def test_a_config_asking_for_absurd_rates_exits_2(tmp_path: Path) -> None:
+    config = tmp_path / "c.toml"
+    config.write_text("[preprocess]\nfps = 1e9\n")
+    res = gmpctl("retarget", str(BVH), "--config", str(config), store=tmp_path / "s")
+    assert res.returncode == 2 and "preprocess.fps" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_play_and_eval_refuse_non_finite_durations(tmp_path: Path) -> None:
+    for args in (
+        ("play", "motion:x", "--seconds", "inf", "--mcap", "x.mcap"),
+        ("eval", "motion:x", "--segment-seconds", "nan"),
+    ):
+        res = gmpctl(*args, store=tmp_path)
+        assert res.returncode == 2 and res.stderr.startswith("error: ") and res.stdout == ""
+
+
+def test_the_users_environment_is_named_plainly() -> None:
+    import errno
+
+    from gmpctl.cli.app import _environment_error
+
+    full = _environment_error(OSError(errno.ENOSPC, "No space left on device"))
+    assert full is not None and "disk full" in full and "nothing was committed" in full
+    denied = _environment_error(PermissionError(errno.EACCES, "denied", "/srv/store/motion"))
+    assert denied is not None and "/srv/store/motion" in denied and "permission denied" in denied
+    assert _environment_error(ValueError("x")) is None
+
+
+@pytest.mark.skipif(not Path("/sys/kernel").is_dir(), reason="needs Linux's /sys")
+def test_a_store_that_cannot_be_written_is_exit_1_with_its_path() -> None:
+    res = gmpctl("retarget", str(BVH), "--store", "/sys/gmpctl-store")
+    assert res.returncode == 1, res.stderr
+    assert "/sys/gmpctl-store" in res.stderr and "internal error" not in res.stderr

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import os
 import sys
 import traceback
@@ -80,6 +81,45 @@ def _fail(exc: BaseException, code: int, message: str) -> None:
     sys.exit(code)
 
 
+def _validation_error(exc: Exception) -> bool:
+    return type(exc).__name__ == "ValidationError" and type(exc).__module__.startswith("pydantic")
+
+
+def _validation_message(exc: Exception) -> str:
+    """The first refused value of a pydantic ``ValidationError``, in one line."""
+    err = exc.errors()[0]  # type: ignore[attr-defined]
+    field = ".".join(str(p) for p in err.get("loc", ())) or "(value)"
+    return f"{exc.title}: field {field}: {err.get('msg', 'invalid')}"  # type: ignore[attr-defined]
+
+
+_ENVIRONMENT = {
+    errno.ENOSPC: "no space left on the device (disk full)",
+    errno.EDQUOT: "disk quota exceeded",
+    errno.EROFS: "read-only file system",
+    errno.EACCES: "permission denied",
+    errno.EPERM: "operation not permitted",
+}
+
+
+def _environment_error(exc: Exception) -> str | None:
+    """A plain sentence for a failure of the user's environment (disk full, read-only or
+    forbidden path), naming the path; None for anything else."""
+    if not isinstance(exc, OSError) or exc.errno not in _ENVIRONMENT:
+        return None
+    where = exc.filename or f"into the store {_store_path()}"
+    return f"cannot write {where}: {_ENVIRONMENT[exc.errno]}; nothing was committed"
+
+
+def _store_path() -> str:
+    args = sys.argv[1:]
+    for i, arg in enumerate(args):
+        if arg == "--store" and i + 1 < len(args):
+            return args[i + 1]
+        if arg.startswith("--store="):
+            return arg.split("=", 1)[1]
+    return os.environ.get("GMPCTL_STORE", "artifacts")
+
+
 def _usage_error(exc: Exception) -> bool:
     """Whether ``exc`` is a command-line usage error raised by typer's (vendored) click:
     those carry exit code 2 and a ``format_message``."""
@@ -99,6 +139,11 @@ def main() -> None:
     except KeyboardInterrupt as exc:
         _fail(exc, 130, "interrupted")
     except Exception as exc:  # internal failure: keep the traceback for bug reports on demand
+        if _validation_error(exc):  # a value a settings model refused (pydantic)
+            _fail(exc, 2, _validation_message(exc))
+        environment = _environment_error(exc)
+        if environment:
+            _fail(exc, 1, environment)
         if _usage_error(exc):  # a bad option or value, an unknown command (typer's click)
             ctx = getattr(exc, "ctx", None)
             where = ctx.command_path if ctx is not None else "gmpctl"

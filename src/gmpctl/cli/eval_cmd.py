@@ -258,10 +258,14 @@ def eval_(
         ),
     ] = False,
     segment_seconds: Annotated[
-        float, typer.Option("--segment-seconds", help="DTW segment length in s.")
+        float,
+        typer.Option("--segment-seconds", min=0.02, max=3600.0, help="DTW segment length in s."),
     ] = 12.0,
     stride_seconds: Annotated[
-        float, typer.Option("--stride-seconds", help="DTW reference window stride in s.")
+        float,
+        typer.Option(
+            "--stride-seconds", min=0.02, max=3600.0, help="DTW reference window stride in s."
+        ),
     ] = 1.0,
     name: Annotated[
         str | None,

@@ -39,7 +39,8 @@ def play(
         ),
     ] = None,
     seconds: Annotated[
-        float | None, typer.Option("--seconds", min=0.0, help="Play only the first N seconds.")
+        float | None,
+        typer.Option("--seconds", min=0.0, max=3600.0, help="Play only the first N seconds."),
     ] = None,
     frames: Annotated[
         int, typer.Option("--frames", min=2, help="Frames to generate from a prior.")
@@ -65,6 +66,7 @@ def play(
         typer.Option(
             "--video-fps",
             min=1.0,
+            max=1000.0,
             help="Video frame rate: every n-th frame of the clip is rendered (50 Hz clips "
             "at 25 fps: every second one), played in real time.",
         ),

@@ -32,7 +32,7 @@ IterationCallback = Callable[[int, dict[str, float]], None]
 class BackpropConfig(BaseModel):
     """Settings of the differentiable method (recorded); defaults are ``quick``'s."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     num_envs: int = Field(default=256, ge=1, description="Parallel decoder rollouts.")
     horizon: int = Field(default=50, ge=1, description="Frames back-propagated per step.")

@@ -21,7 +21,7 @@ COMPONENTS = ("vx", "vy", "yaw")
 class CommandConfig(BaseModel):
     """How training commands are drawn (ranges default to the robot profile's)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     vx: tuple[float, float] = Field(default=(0.0, 1.5), description="Forward range, m/s.")
     vy: tuple[float, float] = Field(default=(-0.3, 0.3), description="Lateral range, m/s.")

@@ -41,7 +41,7 @@ from gmpctl.prior.model import MotionCVAE
 class RewardConfig(BaseModel):
     """Weights and kernel widths of the encoder's reward (recorded)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     w_lin: float = Field(default=1.0, ge=0, description="Linear-velocity tracking weight.")
     sigma_lin: float = Field(default=0.1, gt=0, description="Kernel width, (m/s)^2.")

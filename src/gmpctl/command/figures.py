@@ -53,7 +53,7 @@ NATURALNESS_SPEEDS = (0.5, 1.0, 1.5)
 class TrackingConfig(BaseModel):
     """How the tracking figures are measured (recorded)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     rollouts: int = Field(default=32, ge=1, description="Rollouts per test command.")
     seconds: float = Field(default=10.0, gt=0, description="Scored time per rollout, s.")

@@ -45,7 +45,7 @@ IterationCallback = Callable[[int, dict[str, float]], None]
 class FitCommandConfig(BaseModel):
     """Everything that decides the output of ``gmpctl fit-command`` (recorded)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     preset: str = Field(default="quick", description="Preset the settings start from.")
     method: Method = Field(default="backprop", description="backprop or ppo (rsl-rl).")

@@ -68,6 +68,15 @@ class Provenance(_Strict):
     )
 
 
+def name_problem(name: str) -> str | None:
+    """Why ``name`` cannot name an artifact (None: it can)."""
+    if not name or "/" in name or "@" in name or ":" in name or name.startswith("."):
+        return f"name {name!r} must be non-empty without '/', '@', ':' or a leading '.'"
+    if len(name) > 100 or any(ord(c) < 32 for c in name):
+        return f"name {name!r}: at most 100 printable characters"
+    return None
+
+
 class Manifest(_Strict):
     schema_version: int = Field(description="Manifest schema version; checked on load.")
     kind: ArtifactKind = Field(description="Artifact kind.")
@@ -88,10 +97,9 @@ class Manifest(_Strict):
     @field_validator("name")
     @classmethod
     def _name_ok(cls, value: str) -> str:
-        if not value or "/" in value or "@" in value or ":" in value or value.startswith("."):
-            raise ValueError(
-                f"name {value!r} must be non-empty without '/', '@', ':' or a leading '.'"
-            )
+        problem = name_problem(value)
+        if problem:
+            raise ValueError(problem)
         return value
 
     @property

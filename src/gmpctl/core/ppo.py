@@ -12,7 +12,7 @@ from pydantic import BaseModel, ConfigDict, Field
 class PPOBase(BaseModel):
     """PPO and network settings (recorded in the artifact)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     num_envs: int = Field(default=256, ge=1, description="Parallel environments (per rank).")
     steps_per_env: int = Field(default=24, ge=1, description="Steps per env per iteration.")

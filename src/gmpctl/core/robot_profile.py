@@ -85,7 +85,7 @@ Vec3 = tuple[float, float, float]
 class _Strict(BaseModel):
     """Base of every profile model: unknown fields are errors, values are immutable."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class ModelSource(_Strict):

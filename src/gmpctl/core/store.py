@@ -32,6 +32,7 @@ from gmpctl.core.manifest import (
     MetricValue,
     check_relative_path,
     load_manifest,
+    name_problem,
 )
 from gmpctl.core.provenance import current_provenance, verification_enabled
 
@@ -172,6 +173,9 @@ class ArtifactStore:
     ) -> Plan:
         if kind not in ARTIFACT_KINDS:
             raise InputError(f"artifact kind {kind!r} unknown; expected one of {ARTIFACT_KINDS}")
+        problem = name_problem(name)  # before any work, not at the commit after it
+        if problem:
+            raise InputError(f"--name: {problem}")
         arts = inputs or []
         refs = tuple(
             a.as_input(r) for a, r in zip(arts, roles or ["input"] * len(arts), strict=True)

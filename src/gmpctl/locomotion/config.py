@@ -13,7 +13,7 @@ Anchor = Literal["reset", "continuous", "drift", "interval"]
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Randomization(_Model):

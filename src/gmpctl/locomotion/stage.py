@@ -36,7 +36,7 @@ STAGE_VERSION = 2
 class TrainStageConfig(BaseModel):
     """Everything that decides the output of ``gmpctl train`` (recorded)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     profile: str = Field(default="unitree_g1", description="Robot profile.")
     task: TaskConfig = Field(default_factory=TaskConfig, description="The environment.")

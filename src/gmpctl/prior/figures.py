@@ -31,7 +31,7 @@ RANGE_TOLERANCE = MIN_STD
 class FigureConfig(BaseModel):
     """How the generation figures are measured."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     rollouts: int = Field(default=64, ge=2, description="Rollouts from random start frames.")
     frames: int = Field(default=1000, ge=10, description="Frames per rollout (50 fps: 20 s).")

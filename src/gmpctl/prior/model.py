@@ -15,7 +15,7 @@ from torch import nn
 class ModelConfig(BaseModel):
     """Sizes of the CVAE (the paper's: latent 32, hidden [256, 256], ELU)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     latent_dim: int = Field(default=32, ge=1, description="Dimension of the latent z.")
     hidden: tuple[int, ...] = Field(

@@ -16,7 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 class SamplingSchedule(BaseModel):
     """Probability of feeding back the model's prediction, by training progress."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     start: float = Field(
         default=0.1, ge=0.0, le=1.0, description="Fraction of epochs of pure teacher forcing."

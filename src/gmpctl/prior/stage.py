@@ -61,7 +61,7 @@ LOSS_CONVENTION = (
 class FitPriorConfig(BaseModel):
     """Everything that decides the output of ``gmpctl fit-prior`` (recorded)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     preset: str = Field(default="quick", description="Preset the training settings start from.")
     train: TrainConfig = Field(default_factory=TrainConfig, description="Training settings.")

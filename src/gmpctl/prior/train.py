@@ -45,7 +45,7 @@ CHECKPOINT_DIR = "checkpoints"
 class TrainConfig(BaseModel):
     """Everything that decides a training run (recorded); the defaults are ``quick``'s."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     model: ModelConfig = Field(default_factory=ModelConfig, description="CVAE sizes.")
     epochs: int = Field(default=60, ge=1, description="Passes over all training windows.")

@@ -28,11 +28,17 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 Vec3 = tuple[float, float, float]
 
+#: Largest weight any solver term takes: the defaults reach 1e5 (penetration); far larger
+#: ones overflow the normal equations (beta = 1e308 did) long before they mean anything.
+MAX_WEIGHT = 1e9
+_WEIGHTS = {"alpha", "beta", "gamma"}
+"""The paper's three weights; every ``*_weight`` field is bounded as well."""
+
 
 class FootPoint(BaseModel):
     """One foot collision point, in the foot body's frame."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     foot: int = Field(ge=0, le=1, description="Foot of the point: 0 left, 1 right.")
     offset: Vec3 = Field(description="Position [x, y, z] in m in the foot body's frame.")
@@ -44,7 +50,7 @@ class FootPoint(BaseModel):
 class SolverConfig(BaseModel):
     """Weights, constraints and Levenberg-Marquardt settings of the retargeting solver."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     # ------------------------------------------------------------ paper weights
     alpha: float = Field(default=1.0, ge=0, description="Weight of L_vec (segment directions).")
@@ -223,6 +229,14 @@ class SolverConfig(BaseModel):
         description="After solving, frames whose lowest foot point is below the floor are "
         "lifted so that it sits this high (m): the output never penetrates.",
     )
+
+    @model_validator(mode="after")
+    def _weights_in_range(self) -> SolverConfig:
+        for key, value in self:
+            weight = key in _WEIGHTS or key.endswith("_weight")
+            if weight and isinstance(value, float) and value > MAX_WEIGHT:
+                raise ValueError(f"{key} = {value:g}: at most {MAX_WEIGHT:g}")
+        return self
 
     @model_validator(mode="after")
     def _root_sizes(self) -> SolverConfig:

@@ -38,7 +38,7 @@ import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
@@ -71,7 +71,7 @@ _MIN_RESIDUAL = 1e-6  # m: below this the fit is exact and needs no robustness
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class ContactConfig(_Model):
@@ -131,10 +131,15 @@ class FloorConfig(_Model):
     )
 
 
+#: Highest output rate in Hz: the BVH frame times reach 10 kHz, the robot's control runs at
+#: 50 Hz; a rate of 1e9 asked for billions of frames (25 GiB before anything failed).
+MAX_FPS = 1000.0
+
+
 class PreprocessConfig(_Model):
     """How a BVH clip becomes a :class:`HumanMotion`."""
 
-    fps: PositiveFloat | None = Field(
+    fps: Annotated[float, Field(gt=0, le=MAX_FPS)] | None = Field(
         default=None, description="Output rate in Hz; None uses the robot profile's motion_fps."
     )
     scale: Literal["leg"] | PositiveFloat = Field(

@@ -43,7 +43,7 @@ STAGE_VERSION = 1
 class RetargetConfig(BaseModel):
     """Everything that decides the output of ``gmpctl retarget`` (recorded in the manifest)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     profile: str = Field(default="unitree_g1", description="Robot profile name or file.")
     skeleton: str | None = Field(
