@@ -23,7 +23,7 @@ from pydantic import Field
 from gmpctl.command.encoder import CommandEncoder
 from gmpctl.command.env import LatentEnv
 from gmpctl.core.checkpoint import resume_runner
-from gmpctl.core.ppo import PPOBase, rsl_rl_config
+from gmpctl.core.ppo import PPOBase, episode_buffers, rsl_rl_config
 from gmpctl.core.runs import TENSORBOARD_DIR
 
 CHECKPOINT = "checkpoint.pt"
@@ -117,9 +117,7 @@ def train_ppo(
 
 def _record(runner: Any, done: int, seconds: float, n: int) -> dict[str, float]:
     """Mean episode reward/length over rsl-rl's window and the step rate of the chunk."""
-    logger = runner.logger
-    rew = list(logger.rewbuffer)
-    length = list(logger.lenbuffer)
+    length, rew = episode_buffers(runner.logger)
     steps = n * runner.env.num_envs * runner.cfg["num_steps_per_env"]
     return {
         "iteration": float(done),

@@ -61,3 +61,16 @@ def rsl_rl_config(config: PPOBase, *, obs_normalization: bool) -> dict[str, Any]
         },
         "critic": {**network, "obs_normalization": obs_normalization},
     }
+
+
+def episode_buffers(logger: Any) -> tuple[list[float], list[float]]:
+    """The last finished episodes' lengths (steps) and returns from rsl-rl's logger:
+    ``lenbuffer``/``rewbuffer`` in rsl-rl-lib 5, ``length_buffer`` and the
+    ``Training/mean_reward`` step buffer in 6; none for amp-rsl-rl's runner."""
+    if logger is None:
+        return [], []
+    if hasattr(logger, "lenbuffer"):
+        return list(logger.lenbuffer), list(logger.rewbuffer)
+    lengths = list(getattr(logger, "length_buffer", []))
+    rewards = list(getattr(logger, "step_buffers", {}).get("Training/mean_reward", []))
+    return lengths, rewards

@@ -27,7 +27,7 @@ import torch
 from pydantic import Field
 
 from gmpctl.core.checkpoint import init_weights, resume_runner
-from gmpctl.core.ppo import PPOBase, rsl_rl_config
+from gmpctl.core.ppo import PPOBase, episode_buffers, rsl_rl_config
 from gmpctl.core.runs import TENSORBOARD_DIR
 from gmpctl.locomotion.env import LocomotionEnv
 
@@ -209,9 +209,7 @@ def train_policy(
 
 def _record(runner: Any, env: LocomotionEnv, done: int, n: int, seconds: float) -> dict[str, float]:
     logs = env.pop_log()
-    logger = getattr(runner, "logger", None)  # amp-rsl-rl's runner keeps no episode buffers
-    lengths = list(logger.lenbuffer) if logger is not None else []
-    rewards = list(logger.rewbuffer) if logger is not None else []
+    lengths, rewards = episode_buffers(getattr(runner, "logger", None))
     steps = n * env.num_envs * runner.cfg["num_steps_per_env"]
     if lengths:
         length_s = (sum(lengths) / len(lengths)) * env.dt
