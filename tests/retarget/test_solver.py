@@ -172,6 +172,21 @@ def test_bad_human_input_is_an_input_error(walk: HumanMotion, g1: RobotKinematic
         retarget_clip(first_frames(walk, 0), g1)
 
 
+def test_a_zero_length_bone_names_the_file_the_bvh_joints_and_the_frame(
+    walk: HumanMotion, g1: RobotKinematics
+) -> None:
+    short = first_frames(walk, 5)
+    broken = short.positions.copy()
+    left, right = short.joints.index("left_hip"), short.joints.index("right_hip")
+    broken[3, left] = broken[3, right]  # the hips coincide in frame 3
+    with pytest.raises(InputError) as err:
+        human_pelvis_frame(replace(short, positions=broken), ("chest",))
+    message = str(err.value)
+    assert message.startswith(f"{short.source}: the human's right_hip -> left_hip")
+    assert "BVH joints" in message and "frame 3" in message
+    assert "'" + short.skeleton + "'" in message
+
+
 # --------------------------------------------------------------------------- pieces
 
 

@@ -215,12 +215,30 @@ class _Problem:
         return self.robot.n_dof
 
 
-def _unit(v: FloatArray, what: str) -> FloatArray:
+def _unit(v: FloatArray, human: HumanMotion, a: str, b: str) -> FloatArray:
+    """``v`` (the human's ``a`` -> ``b`` direction per frame) made unit length; a zero-length
+    one is an :class:`InputError` naming the file, the BVH joints and the first frame."""
     norm = np.linalg.norm(v, axis=-1, keepdims=True)
     if not np.all(norm > 1e-9):
-        raise InputError(f"human motion: {what} has zero length in some frame")
+        frame = int(np.flatnonzero(~(norm[..., 0] > 1e-9))[0])
+        raise InputError(
+            f"{human.source}: the human's {a} -> {b} ({_bvh_names(human, a, b)}) has zero "
+            f"length at frame {frame}: the two joints coincide"
+        )
     result: FloatArray = v / norm
     return result
+
+
+def _bvh_names(human: HumanMotion, *semantic: str) -> str:
+    """The BVH joints behind semantic joints, as the clip's skeleton profile maps them."""
+    from gmpctl.core.skeleton_profile import load_skeleton_profile
+
+    try:
+        joints = load_skeleton_profile(human.skeleton).joints
+    except InputError:
+        return f"skeleton {human.skeleton!r}"
+    names = [repr(joints.get(s, s)) for s in semantic]
+    return f"BVH joints {' -> '.join(names)}, skeleton {human.skeleton!r}"
 
 
 def _human_columns(human: HumanMotion, names: tuple[str, ...], what: str) -> list[int]:
@@ -240,9 +258,9 @@ def human_pelvis_frame(human: HumanMotion, up_joints: tuple[str, ...]) -> FloatA
         raise InputError(
             f"human motion '{human.name}': none of the orientation up joints {up_joints} present"
         )
-    y = _unit(human.joint("left_hip") - human.joint("right_hip"), "right hip -> left hip")
+    y = _unit(human.joint("left_hip") - human.joint("right_hip"), human, "right_hip", "left_hip")
     up = human.joint(up_name) - human.joint("pelvis")
-    z = _unit(up - np.sum(up * y, axis=-1, keepdims=True) * y, f"pelvis -> {up_name}")
+    z = _unit(up - np.sum(up * y, axis=-1, keepdims=True) * y, human, "pelvis", up_name)
     x = np.cross(y, z)
     return np.stack([x, y, z], axis=-1)
 
@@ -258,7 +276,7 @@ def _segments(
         kp_from.append(robot.keypoint_index(seg.robot[0]))
         kp_to.append(robot.keypoint_index(seg.robot[1]))
         d = human.joint(seg.human[1]) - human.joint(seg.human[0])
-        dirs.append(_unit(d, f"segment {seg.human[0]} -> {seg.human[1]}"))
+        dirs.append(_unit(d, human, seg.human[0], seg.human[1]))
         weights.append(seg.weight)
     if not kp_from:
         raise InputError(
