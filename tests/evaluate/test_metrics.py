@@ -205,6 +205,18 @@ def test_bad_inputs_raise_input_error() -> None:
         evaluate_motion([motion], [motion], {"dtw"}, segment_seconds=0.0)
 
 
+def test_short_reference_clips_are_skipped_by_rule_and_counted() -> None:
+    out = evaluate_motion(
+        [make_motion(600)], [make_motion(700), make_motion(300), make_motion(650)], {"dtw"}
+    )
+    protocol = out["protocol"]["dtw"]
+    assert protocol["reference_clips"] == 3 and protocol["reference_clips_used"] == 2
+    assert protocol["reference_frames_used"] == 1350
+    assert protocol["reference_frames_skipped"] == 300
+    with pytest.raises(InputError, match="--segment-seconds"):
+        evaluate_motion([make_motion(700)], [make_motion(100)], {"dtw"})
+
+
 def test_segment_bounds() -> None:
     assert segment_bounds(1300, 600) == [(0, 600), (600, 1200)]
     assert segment_bounds(599, 600) == [(0, 599)]

@@ -347,12 +347,14 @@ def test_too_few_frames_are_refused(small_store: ArtifactStore, kin: Any) -> Non
 
 def test_reference_shorter_than_a_segment_is_refused(small_store: ArtifactStore, kin: Any) -> None:
     write_artifact(small_store, "short", {"short": clip(kin, 3, "short").slice(0, 300)})
-    with pytest.raises(InputError, match="frames"):
+    with pytest.raises(InputError, match="--segment-seconds"):
         run_eval(small_store, "motion:g1", "motion:short", ["dtw"])
     art, _ = run_eval(
         small_store, "motion:g1", "motion:short", ["dtw"], protocol=Protocol(segment_seconds=5.0)
     )
     assert math.isfinite(art.manifest.metrics["JDTW"])
+    assert art.manifest.metrics["dtw_reference_clips_used"] == 1
+    assert art.manifest.metrics["dtw_reference_frames_skipped"] == 0
 
 
 # --------------------------------------------------------------------------- real data

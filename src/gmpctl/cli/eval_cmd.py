@@ -191,6 +191,8 @@ def _payload(art: Artifact, reused: bool) -> dict[str, Any]:
         "figures": figs,
         "evaluated_clips": m.config["evaluated_clips"],
         "reference_clips": m.config["reference_clips"],
+        "dtw_reference_clips_used": m.metrics.get("dtw_reference_clips_used"),
+        "dtw_reference_frames_skipped": m.metrics.get("dtw_reference_frames_skipped"),
         "report": str(art.file(REPORT_FILE)),
         "plot": str(art.file(PLOT_FILE)),
     }
@@ -205,6 +207,12 @@ def _print_one(con: Console, payload: dict[str, Any]) -> None:
         f"  {len(payload['evaluated_clips'])} evaluated clip(s), "
         f"{len(payload['reference_clips'])} reference clip(s)"
     )
+    used = payload.get("dtw_reference_clips_used")
+    if used is not None and used < len(payload["reference_clips"]):
+        con.print(
+            f"  DTW against {used} of them: the others are shorter than a segment "
+            f"({payload['dtw_reference_frames_skipped']} frames skipped; --segment-seconds)"
+        )
     con.print(f"  plot   {payload['plot']}")
     con.print(f"  report {payload['report']}")
 

@@ -17,8 +17,9 @@ The test suite checks both against a plain O(nm) Python reference.
 **Reference windows** (:func:`best_window_dtw`). An evaluated sequence of ``n`` frames
 is compared with reference windows of the same ``n`` frames (``window_frames``): in
 every reference clip at least that long, windows start at ``0, stride, 2*stride, ...``
-plus one ending at the clip's last frame; shorter clips are skipped (an ``InputError``
-if no clip is long enough). Then
+plus one ending at the clip's last frame; shorter clips are skipped, and the result
+says how many clips and frames were used and which were skipped (an ``InputError``
+naming ``--segment-seconds`` if no clip is long enough). Then
 
 * with a ``target_velocity`` (the mean commanded heading-frame ``(vx, vy)``) and the
   clips' per-frame heading-frame base velocities: the single window whose mean
@@ -153,7 +154,8 @@ def candidate_windows(clip_lengths: Sequence[int], window_frames: int, stride: i
     if not windows:
         raise InputError(
             f"reference clips: longest has {max(clip_lengths, default=0)} frames; expected at "
-            f"least one clip of >= {window_frames} frames (the evaluated segment length)"
+            f"least one clip of >= {window_frames} frames (the evaluated segment length: "
+            "shorter segments with `gmpctl eval --segment-seconds S`, or longer reference clips)"
         )
     return windows
 

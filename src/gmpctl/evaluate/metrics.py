@@ -190,8 +190,18 @@ def _dtw(
     result |= {
         f"{n}DTW_per_frame": float(np.mean([r[n]["per_frame"] for r in records])) for n in "JK"
     }
+    window = max(hi - lo for r in records for lo, hi in [(r["start"], r["stop"])])
+    used = [m.n_frames >= window for m in reference]
     protocol = {
         "distance": "DTW, steps (1,0),(0,1),(1,1), sum of Euclidean frame distances",
+        "reference_clips": len(reference),
+        "reference_clips_used": int(sum(used)),
+        "reference_frames_used": int(
+            sum(m.n_frames for m, u in zip(reference, used, strict=True) if u)
+        ),
+        "reference_frames_skipped": int(
+            sum(m.n_frames for m, u in zip(reference, used, strict=True) if not u)
+        ),
         "segment_frames": seg,
         "segment_seconds": seg / fps,
         "stride_frames": stride,
@@ -199,7 +209,8 @@ def _dtw(
         "segments": len(records),
         "dropped_frames": dropped,
         "window": "reference windows of the segment's length, every stride frames plus one "
-        "flush with each clip's end; clips shorter than a segment are skipped",
+        "flush with each clip's end; clips shorter than a segment are skipped (counted in "
+        "reference_clips_used / reference_frames_skipped)",
         "selection": "commanded: window with mean heading-frame (vx, vy) closest to the mean "
         "command (shared by J and K); uncommanded: minimum DTW over all windows",
         "aggregation": "mean over segments of the selected DTW; per_frame: divided by the "

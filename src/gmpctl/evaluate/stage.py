@@ -445,5 +445,11 @@ def run_eval(
             evaluated_frames=report["evaluated"]["frames"],
             reference_frames=report["reference"]["frames"],
         )
+        dtw = result.get("protocol", {}).get("dtw", {})
+        if dtw:  # DTW skips reference clips shorter than a segment: say how many
+            draft.metrics.update(
+                dtw_reference_clips_used=dtw["reference_clips_used"],
+                dtw_reference_frames_skipped=dtw["reference_frames_skipped"],
+            )
     assert draft.artifact is not None
     return draft.artifact, draft.reused
