@@ -1,9 +1,10 @@
 """The shipped pretrained bundle: it imports into a fresh store, with the prior and the
 command encoder it was trained with, and its policy rolls out without falling.
 
-The bundle holds the walking run as far as it has got (README, "The walking run"): it
-stands and balances under pushes but does not walk yet, so forward progress is not
-asserted here; it is what a later session resumes from (``gmpctl train ... --resume``)."""
+The bundle holds the walking run as far as it has got (README, "The walking run", 21.8 M
+steps): it balances under pushes and moves forward under a forward command (0.19 m/s at
+0.5 m/s, 0.89 m/s at 1.0 m/s) with a fast shuffle, not yet the issue's walk; a later
+session continues from it (``gmpctl train ... --init-from policy:g1-gmp-walk``)."""
 
 from __future__ import annotations
 
@@ -33,3 +34,10 @@ def test_the_pretrained_policy_imports_and_rolls_out(tmp_path: Path) -> None:
     assert len(recordings) == 2 and not any(r.fell for r in recordings)
     base = recordings[0].motion.base_pos
     assert base[:, 2].min() > 0.6  # upright: the pelvis stays near its standing height
+    assert np.linalg.norm(base[-1, :2] - base[0, :2]) < 0.15  # standing stays in place
+    moving = recordings[1].motion
+    start, end = moving.base_pos[fps, :2], moving.base_pos[-1, :2]
+    w, x, y, z = moving.base_quat[fps]
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))  # facing when the command came
+    forward = float(np.dot(end - start, [np.cos(yaw), np.sin(yaw)]))
+    assert forward > 0.2  # 3 s at a 0.5 m/s command: forward progress (0.19 m/s measured)
