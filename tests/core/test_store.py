@@ -102,15 +102,8 @@ print(draft.artifact.manifest.id, draft.artifact.ref, sum(reused))
 
 
 def _run_writers(root: Path, mode: str, n: int) -> list[str]:
-    procs = [
-        subprocess.Popen(
-            [sys.executable, "-c", _WRITER, str(root), str(i), mode],
-            stdout=subprocess.PIPE,
-            text=True,
-        )
-        for i in range(n)
-    ]
-    return [p.communicate(timeout=120)[0].strip().split()[0] for p in procs]
+    """The id each writer printed."""
+    return [words[0] for words in _run_writers_full(root, mode, n)]
 
 
 def _run_writers_full(root: Path, mode: str, n: int) -> list[list[str]]:

@@ -43,7 +43,7 @@ class ReferenceGenerator:
     def normalise(self, raw: torch.Tensor) -> torch.Tensor:
         """Raw features -> the prior's normalised features; features constant in the
         training motion are set to their constant (a measured robot frame is slightly off
-        it: the base keypoint's velocity 0.012 m/s off zero was 15 stds, and the prior's
+        it: the base keypoint's velocity a few mm/s off zero was tens of stds, and the prior's
         next frame from it was 3.2 rad away from the robot's joints)."""
         z = (raw - self.mean) / self.std
         return torch.where(self.constant, torch.zeros_like(z), z)
