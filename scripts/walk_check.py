@@ -6,7 +6,8 @@ Usage: ``python scripts/walk_check.py policy:REF [--store artifacts] [--robust 3
    ``0:0; 2:0.5; 7:1.0; 12:1.0,0,0.3; 17:0`` (20 s). Per segment, over its last 3 s: mean
    forward speed (heading frame) and yaw rate against the command; in the 1.0 m/s
    segment: lift-offs per second of each foot and the median swing apex (sole height
-   above the floor, m); whether it fell. With GMP guidance, per segment also the
+   above the floor, m), and with GMP guidance the same of the reference's feet (its
+   contacts as the gait reward reads them); whether it fell. With GMP guidance, per segment also the
    reference's mean forward speed and the robot's mean joint distance (L2, rad) to it.
 2. ``--robust N`` rollouts of the same schedule *with* the training's domain
    randomisation, pushes and observation noise: how many fell.
@@ -21,11 +22,13 @@ import json
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from gmpctl.command.commands import parse_schedule, schedule_frames
 from gmpctl.core.features import FeatureLayout, motion_to_features
 from gmpctl.core.robot_profile import load_robot_profile
 from gmpctl.core.store import ArtifactStore
+from gmpctl.locomotion.gait import reference_gait
 from gmpctl.locomotion.rollout import roll_out
 
 SCHEDULE = "0:0; 2:0.5; 7:1.0; 12:1.0,0,0.3; 17:0"
@@ -93,6 +96,14 @@ def check(store: ArtifactStore, ref: str, robust: int, seed: int = 0) -> dict:
             "liftoffs_per_s": round(count / max((hi - lo) / fps, 1e-9), 2),
             "swing_apex_median_m": round(float(np.median(apexes)), 3) if apexes else None,
         }
+    if r.reference is not None:  # the reference's own stepping over the same window
+        idx = tuple(layout.keypoint_names.index(name) for name in m.foot_names)
+        raw = torch.as_tensor(r.reference[lo:hi], dtype=torch.float32)
+        contact, height = (x.numpy() for x in reference_gait(layout, raw, idx, torch.tensor(soles)))
+        for f, name in enumerate(m.foot_names):
+            count, apexes = _swings(contact[:, f], height[:, f])
+            feet[name]["reference_liftoffs_per_s"] = round(count / max((hi - lo) / fps, 1e-9), 2)
+            feet[name]["reference_contact_share"] = round(float(contact[:, f].mean()), 2)
     out.update(
         {"fell": r.fell, "seconds": round(n / fps, 2), "segments": segments, "feet_at_1_0": feet}
     )

@@ -111,3 +111,36 @@ def test_symmetry_augmentation_trains_on_mirrored_batches(
     # every mini-batch (8 envs x 6 steps / 4 mini-batches = 12) doubled by its mirror
     assert seen and set(seen) == {24}
     assert hist[-1]["iteration"] == 2.0
+
+
+def _asymmetry(runner: object, e: LocomotionEnv) -> float:
+    """Mean squared gap between the policy's action on mirrored observations and its
+    mirrored action on the originals, on the environment's current observations."""
+    from gmpctl.locomotion.symmetry import augment
+
+    policy = runner.alg.get_policy()  # type: ignore[attr-defined]
+    obs, _ = augment(e, e.get_observations())
+    assert obs is not None
+    with torch.no_grad():
+        act = policy(obs)
+        n = act.shape[0] // 2
+        _, mirrored = augment(e, actions=act[:n])
+    assert mirrored is not None
+    return float(((act[n:] - mirrored[n:]) ** 2).mean())
+
+
+def test_mirror_loss_makes_the_policy_symmetric(scene: Scene, tmp_path: Path) -> None:
+    from gmpctl.locomotion.train import runner_config
+
+    cfg = TINY.model_copy(update={"max_iterations": 2, "mirror_loss": 50.0})
+    sym = runner_config(cfg)["algorithm"]["symmetry_cfg"]
+    assert sym["use_mirror_loss"] is True and sym["mirror_loss_coeff"] == 50.0
+    assert sym["use_data_augmentation"] is False  # the loss alone, no doubled batches
+    gaps = []
+    for name, c in (("off", TINY.model_copy(update={"max_iterations": 2})), ("on", cfg)):
+        d = tmp_path / name
+        d.mkdir()
+        e = env(scene)
+        runner, _, _ = train_policy(e, c, seed=0, run_dir=d, resume=False)
+        gaps.append(_asymmetry(runner, e))
+    assert gaps[1] < 0.5 * gaps[0], gaps

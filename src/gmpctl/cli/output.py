@@ -39,6 +39,10 @@ class Output:
         """Chatter for people watching (stderr, terminal only)."""
         self.err.print(message)
 
+    def warn(self, message: str) -> None:
+        """A warning for every caller, terminal or not (stderr, one line)."""
+        print(f"warning: {message}", file=sys.stderr)
+
     def result(
         self, payload: dict[str, Any], human: Callable[[Console], None] | None = None
     ) -> None:

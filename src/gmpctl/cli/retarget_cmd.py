@@ -37,8 +37,10 @@ _COLUMNS = (
 
 def _table(per_clip: dict[str, dict[str, Any]]) -> Table:
     table = Table("clip", *(c[0] for c in _COLUMNS), title="retarget quality (m, m/s, rad/s^2)")
+    table.add_column("gates")
     for clip, q in per_clip.items():
-        table.add_row(clip, *(_fmt(fmt, q[key]) for _, key, fmt in _COLUMNS))
+        gates = ", ".join(f.split(" ", 1)[0] for f in q.get("flags", [])) or "ok"
+        table.add_row(clip, *(_fmt(fmt, q[key]) for _, key, fmt in _COLUMNS), gates)
     return table
 
 
@@ -84,6 +86,13 @@ def retarget(
     alpha: Annotated[float | None, typer.Option(help="Weight of the bone-direction term.")] = None,
     beta: Annotated[float | None, typer.Option(help="Weight of the foot-contact term.")] = None,
     gamma: Annotated[float | None, typer.Option(help="Weight of the smoothness term.")] = None,
+    strict: Annotated[
+        bool,
+        typer.Option(
+            "--strict",
+            help="Exit 2, committing nothing, if any clip misses a quality gate (see README).",
+        ),
+    ] = False,
     store: StoreOpt = DEFAULT_STORE_PATH,
     device: DeviceOpt = "cpu",
     seed: SeedOpt = 0,
@@ -127,8 +136,10 @@ def retarget(
             force=force,
             seed=seed,
             on_clip=on_clip,
+            strict=strict,
         )
     m: dict[str, Any] = dict(art.manifest.metrics)
+    flagged: dict[str, list[str]] = m.get("flagged", {})
     payload = {
         **artifact_result(art, reused),
         "clips": m["clips"],
@@ -137,7 +148,10 @@ def retarget(
         "frames_per_second": m["frames_per_second"],
         "worst": m["worst"],
         "per_clip": m["per_clip"],
+        "flagged": flagged,
     }
+    for clip, problems in flagged.items():
+        out.warn(f"{clip} misses the quality gates: {'; '.join(problems)}")
 
     def human(con: Console) -> None:
         con.print(_table(m["per_clip"]))

@@ -105,6 +105,15 @@ def train(
             help="Left-right symmetry augmentation (rsl-rl's): each mini-batch plus its mirror.",
         ),
     ] = False,
+    mirror_loss: Annotated[
+        float,
+        typer.Option(
+            "--mirror-loss",
+            min=0.0,
+            help="Weight of rsl-rl's mirror loss (the policy on mirrored observations vs its "
+            "mirrored actions); 0: off.",
+        ),
+    ] = 0.0,
     init_std: Annotated[
         float | None,
         typer.Option(
@@ -161,8 +170,9 @@ def train(
     check_device_spec(device)
     if guidance not in _GUIDANCE:
         raise InputError(f"--guidance {guidance!r}: expected one of {', '.join(_GUIDANCE)}")
-    if symmetry and guidance == "amp":
-        raise InputError("--symmetry: amp-rsl-rl's runner has no symmetry augmentation")
+    if (symmetry or mirror_loss) and guidance == "amp":
+        flag = "--symmetry" if symmetry else "--mirror-loss"
+        raise InputError(f"{flag}: amp-rsl-rl's runner has no symmetry support")
     if anchor not in _ANCHORS:
         raise InputError(f"--anchor {anchor!r}: expected one of {', '.join(_ANCHORS)}")
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
@@ -194,6 +204,7 @@ def train(
         max_minutes=max_minutes,
         entropy_coef=entropy_coef,
         symmetry=symmetry,
+        mirror_loss=mirror_loss,
         **_std_settings(init_std, init_from),
     )
     config = TrainStageConfig(profile=robot, task=task, ppo=ppo, threads=threads)

@@ -179,7 +179,9 @@ def _checkpoint_from_artifact(store: ArtifactStore, run_name: str, target: Path)
 #: Settings added after stage version 2 shipped, left out of the recorded config (and so
 #: of the artifact id and the run folder) while at their default: runs and artifacts made
 #: before they existed keep their ids, and ``--resume`` still finds their run folders.
-_LATER_SETTINGS: dict[str, dict[str, Any]] = {"ppo": {"symmetry": False, "warm_start_std": None}}
+_LATER_SETTINGS: dict[str, dict[str, Any]] = {
+    "ppo": {"symmetry": False, "warm_start_std": None, "mirror_loss": 0.0}
+}
 
 
 def _dump(config: TrainStageConfig, exclude: dict[str, Any]) -> dict[str, Any]:

@@ -55,21 +55,29 @@ class PPOSettings(PPOBase):
         description="Left-right symmetry augmentation (rsl-rl's): every mini-batch also "
         "holds its mirror image, so the policy learns both sides from each sample.",
     )
+    mirror_loss: float = Field(
+        default=0.0,
+        ge=0,
+        description="Weight of rsl-rl's mirror loss, the mean squared difference between the "
+        "policy's action on a mirrored observation and its mirrored action (0: off). "
+        "Augmentation alone does not keep a policy symmetric: once its mirrored actions are "
+        "far apart, PPO's ratio on the mirrored samples is clipped and they teach nothing.",
+    )
 
 
 def runner_config(config: PPOSettings) -> dict[str, Any]:
     """rsl-rl's train config, with empirical observation normalisation; with
     ``symmetry``, rsl-rl's symmetry augmentation (every mini-batch plus its mirror image,
-    :mod:`gmpctl.locomotion.symmetry`)."""
+    :mod:`gmpctl.locomotion.symmetry`); with ``mirror_loss``, its mirror loss."""
     cfg = rsl_rl_config(config, obs_normalization=True)
-    if config.symmetry:
+    if config.symmetry or config.mirror_loss > 0:
         from gmpctl.locomotion.symmetry import augment
 
         cfg["algorithm"]["symmetry_cfg"] = {
             "data_augmentation_func": augment,
-            "use_data_augmentation": True,
-            "use_mirror_loss": False,
-            "mirror_loss_coeff": 0.0,
+            "use_data_augmentation": config.symmetry,
+            "use_mirror_loss": config.mirror_loss > 0,
+            "mirror_loss_coeff": config.mirror_loss,
         }
     return cfg
 

@@ -14,7 +14,9 @@ for its entry (and is ignored by ``max``).
 * ``joint_limit_violations``: number of (frame, joint) values outside the limits;
 * ``bone_cosine``: mean over frames and retarget segments of the cosine between the
   human and robot segment directions (``bone_cosine_min``: the worst segment's mean);
-* ``smoothness``: RMS joint acceleration in rad/s^2 (second differences * fps^2).
+* ``smoothness``: RMS joint acceleration in rad/s^2 (second differences * fps^2);
+* ``side_share_legs`` / ``side_share_arms``, ``proportions``, ``proportion_error``: the
+  skeleton-mapping checks of :mod:`gmpctl.retarget.gates`.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gmpctl.core.robot_profile import RobotProfile
+from gmpctl.retarget.gates import mapping_figures
 from gmpctl.retarget.human import FEET, HumanMotion
 from gmpctl.retarget.solver import RobotTrajectory
 
@@ -130,4 +133,5 @@ def quality_figures(
         "bone_cosine": float(cos.mean()),
         "bone_cosine_min": float(cos.mean(axis=0).min()),
         "smoothness": float(np.sqrt(np.mean(acc * acc))) if acc.size else 0.0,
+        **mapping_figures(human.positions, human.joints),
     }

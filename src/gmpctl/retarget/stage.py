@@ -128,6 +128,7 @@ def _robot(config: RetargetConfig) -> tuple[RobotProfile, Any]:
 
 
 def _solve(human: HumanMotion, config: RetargetConfig, extra: dict[str, Any]) -> ClipResult:
+    from gmpctl.retarget.gates import flags
     from gmpctl.retarget.quality import quality_figures
     from gmpctl.retarget.solver import retarget_clip
 
@@ -137,6 +138,7 @@ def _solve(human: HumanMotion, config: RetargetConfig, extra: dict[str, Any]) ->
     seconds = time.perf_counter() - start
     quality = {**quality_figures(human, traj, profile), **extra}
     quality["solver"] = dataclasses.asdict(traj.stats)
+    quality["flags"] = flags(quality)
     motion = _motion(human, traj, profile, human.source)
     return ClipResult(
         human.name,
@@ -324,7 +326,27 @@ def summary_metrics(results: list[ClipResult], wall: float) -> dict[str, Any]:
         "frames_per_second": round(frames / wall, 1) if wall > 0 else None,
         "worst": worst_figures,
         "per_clip": {r.name: r.quality for r in results},
+        "flagged": {r.name: r.quality["flags"] for r in results if r.quality.get("flags")},
     }
+
+
+def strict_problem(metrics: dict[str, Any]) -> str | None:
+    """``--strict``'s one-line verdict on a motion artifact's metrics (None: every clip
+    passes the quality gates). Clips recorded before gates existed are judged on their
+    stored figures."""
+    from gmpctl.retarget.gates import flags
+
+    flagged = {c: flags(q) for c, q in metrics.get("per_clip", {}).items()}
+    flagged = {c: f for c, f in flagged.items() if f}
+    if not flagged:
+        return None
+    clip, first = next(iter(flagged.items()))
+    also = ", ".join(f.split(" ", 1)[0] for f in first[1:])
+    more = f" (also {also})" if also else ""
+    return (
+        f"--strict: {len(flagged)} of {len(metrics['per_clip'])} clips miss the quality "
+        f"gates; {clip}: {first[0]}{more}"
+    )
 
 
 def run_retarget(
@@ -337,8 +359,11 @@ def run_retarget(
     force: bool = False,
     seed: int = 0,
     on_clip: Callable[[ClipResult], None] | None = None,
+    strict: bool = False,
 ) -> tuple[Artifact, bool]:
-    """Run the stage; returns the artifact and whether it was reused."""
+    """Run the stage; returns the artifact and whether it was reused. ``strict``: a clip
+    that misses a quality gate (:mod:`gmpctl.retarget.gates`) is an input error, and
+    nothing is committed."""
     paths = expand_inputs(patterns)
     _check_unique(paths)
     skeletons = precheck(paths, config)
@@ -352,10 +377,16 @@ def run_retarget(
     )
     existing = None if force else store.existing(plan)
     if existing is not None:
+        problem = strict_problem(existing.manifest.metrics) if strict else None
+        if problem:
+            raise InputError(f"{problem} (in the existing {existing.ref})")
         return existing, True
     start = time.perf_counter()
     with store.draft(plan, seed=seed, device="cpu", force=force) as draft:
         results = run_parallel(paths, config, workers, draft.path, on_clip)
         draft.metrics.update(summary_metrics(results, time.perf_counter() - start))
+        problem = strict_problem(draft.metrics) if strict else None
+        if problem:
+            raise InputError(f"{problem}; nothing was committed")
     assert draft.artifact is not None
     return draft.artifact, draft.reused
