@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
-from gmpctl.cli.options import JsonOpt
+from gmpctl.cli.options import JsonOpt, ProfileOpt
 from gmpctl.cli.output import Output
 from gmpctl.core.paths import profiles_dir
 
@@ -58,3 +59,53 @@ def show(
     if not skeleton:
         payload["active_joints"] = list(getattr(prof, "active_joint_names", []) or [])
     out.result(payload)
+
+
+@app.command("check")
+def check(
+    skeleton: Annotated[str, typer.Argument(help="Skeleton profile name or file.")],
+    bvh: Annotated[Path, typer.Option("--bvh", help="A BVH file of that skeleton.")],
+    profile: ProfileOpt = "unitree_g1",
+    image: Annotated[
+        Path | None,
+        typer.Option("--image", help="Write a PNG of the rest pose beside the robot's."),
+    ] = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Check a skeleton profile against a BVH file before retargeting: bone lengths in
+    metres, detected up and forward axes, left/right sides, proportions; exit 2 on any
+    problem (the report is printed first)."""
+    from gmpctl.core.robot_profile import load_robot_profile
+    from gmpctl.core.skeleton_profile import load_skeleton_profile
+    from gmpctl.retarget.profile_check import check_profile
+
+    out = Output(as_json)
+    report = check_profile(
+        load_skeleton_profile(skeleton), bvh, load_robot_profile(profile), image
+    ).to_dict()
+
+    def human(con: Console) -> None:
+        table = Table("segment", "length (m)", title=f"{report['skeleton']} on {bvh.name}")
+        for name, length in report["bone_lengths_m"].items():
+            table.add_row(name, f"{length:.3f}")
+        con.print(table)
+        axes = report["axes"]
+        con.print(
+            f"rest height {report['rest_height_m']:.2f} m; up {axes['up_detected']} "
+            f"(profile {axes['up_axis']}), forward {axes['forward_detected']} "
+            f"(profile {axes['forward_axis']})"
+        )
+        con.print(
+            f"left on the left: legs {report['side_share_legs']:.0%} of frames, arms "
+            f"{report['side_share_arms']:.0%}; proportions {report['proportions']}, "
+            f"shoulder width {report['shoulder_width']:.2f}x"
+        )
+        if "image" in report:
+            con.print(f"image: {report['image']}")
+        for problem in report["problems"]:
+            con.print(f"problem: {problem}")
+        con.print("ok" if report["ok"] else f"{len(report['problems'])} problem(s)")
+
+    out.result(report, human)
+    if not report["ok"]:
+        raise typer.Exit(2)
