@@ -504,9 +504,26 @@ class RobotProfile(_Strict):
         """
         return self.model_dump(mode="json")
 
+    def motion_dict(self) -> dict[str, Any]:
+        """The task dict without :data:`TASK_SECTIONS`: what decides a retargeted
+        motion (tuning a reward must not make the motion, and so every prior and command
+        encoder fitted on it, a new artifact)."""
+        return {k: v for k, v in self.task_dict().items() if k not in TASK_SECTIONS}
+
+    def task_dict(self) -> dict[str, Any]:
+        """The canonical dict without the free-text description: what decides a trained
+        policy (every section: the robot, its control, commands and rewards)."""
+        return {k: v for k, v in self.canonical_dict().items() if k != "description"}
+
     def json_dict(self) -> dict[str, Any]:
         """JSON-able view for ``gmpctl profiles show`` (the canonical dict plus its source)."""
         return {"source": str(self._source) if self._source else None, **self.canonical_dict()}
+
+
+#: Profile sections only the locomotion task reads: PD control, command ranges, rewards,
+#: terminating contacts. They are left out of the retarget stage's profile hash and are in
+#: the train stage's.
+TASK_SECTIONS = frozenset({"control", "commands", "rewards", "contacts"})
 
 
 # ---------------------------------------------------------------------- loading

@@ -79,7 +79,7 @@ def run_train(
     rank = int(os.getenv("RANK", "0"))
     if config.task.guidance == "amp" and int(os.getenv("WORLD_SIZE", "1")) > 1:
         raise InputError("--guidance amp: amp-rsl-rl's runner trains on one process; drop torchrun")
-    recorded = {**_dump(config, {"ppo": {"max_minutes"}}), "seed": seed}
+    recorded = recorded_config(config, seed)
     artifact_name = name or f"{config.profile}-{config.task.guidance}"
     plan = store.plan(
         kind="policy",
@@ -184,13 +184,26 @@ _LATER_SETTINGS: dict[str, dict[str, Any]] = {
 }
 
 
+def recorded_config(config: TrainStageConfig, seed: int) -> dict[str, Any]:
+    """The recorded (and hashed) config of a policy: the settings without the wall-time
+    budget, later settings at their default left out, and the seed."""
+    return {**_dump(config, {"ppo": {"max_minutes"}}), "seed": seed}
+
+
 def _dump(config: TrainStageConfig, exclude: dict[str, Any]) -> dict[str, Any]:
-    """The recorded form of ``config`` without ``exclude`` and later settings at default."""
+    """The recorded form of ``config`` without ``exclude`` and later settings at default,
+    with the hash of the robot profile's contents (its rewards, gains, commands: a run
+    with other rewards is another run, not a reuse or a resume of this one)."""
+    from gmpctl.core.hashing import canonical_json, sha256_text
+    from gmpctl.core.robot_profile import load_robot_profile
+
     out = config.model_dump(mode="json", exclude=exclude)
     for section, defaults in _LATER_SETTINGS.items():
         for key, default in defaults.items():
             if out.get(section, {}).get(key, object()) == default:
                 del out[section][key]
+    profile = load_robot_profile(config.profile)
+    out["profile_sha256"] = sha256_text(canonical_json(profile.task_dict()))
     return out
 
 

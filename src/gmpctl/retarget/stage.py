@@ -227,11 +227,13 @@ def _check_unique(paths: list[Path]) -> None:
 def plan_config(
     config: RetargetConfig, paths: list[Path], skeletons: list[SkeletonProfile]
 ) -> dict[str, Any]:
-    """The config recorded (and hashed): settings, input file hashes, profile contents."""
+    """The config recorded (and hashed): settings, input file hashes, and the contents of
+    the profile that retargeting reads (:meth:`RobotProfile.motion_dict`)."""
     profile = load_robot_profile(config.profile)
     resolved = config.model_dump(mode="json")
     resolved["profile"] = profile.name
-    resolved["profile_sha256"] = sha256_text(canonical_json(profile.canonical_dict()))
+    # the sections retargeting reads (TASK_SECTIONS left out: reward tuning keeps motion ids)
+    resolved["profile_sha256"] = sha256_text(canonical_json(profile.motion_dict()))
     resolved["sources"] = _source_entries(paths, skeletons)
     return resolved
 

@@ -1,0 +1,109 @@
+"""Artifact ids stay put: the same inputs and settings give the same ids, through
+today's config models and hashing (a refactor that renamed, moved or re-defaulted a
+setting would change them).
+
+* the retarget plan of the shipped clips (default settings) has a pinned id;
+* each manifest of the shipped pretrained bundle round-trips through its stage's config
+  model to the same recorded form and hashes (with its input ids) to its id; the policy's
+  apart from the profile hash its stage records since (it was trained before);
+* which profile edits move which ids: a reward edit keeps the motion's id and changes the
+  policy's.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from gmpctl.core.bundle import import_bundle
+from gmpctl.core.hashing import artifact_key
+from gmpctl.core.store import Artifact, ArtifactStore
+
+REPO = Path(__file__).resolve().parents[1]
+BUNDLE = REPO / "pretrained" / "g1-gmp-walk.tar.xz"
+PINNED_MOTION_ID = "2b62e1411e47c4ed9cc5d7f110e6658ff9455ac4b84dfc17a1ffe8149c0c535b"
+
+
+@pytest.fixture(scope="module")
+def bundle(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Artifact]:
+    store = ArtifactStore(tmp_path_factory.mktemp("store"))
+    return {a.manifest.kind: a for a, _ in import_bundle(store, BUNDLE)}
+
+
+def _key(art: Artifact, config: dict[str, Any]) -> str:
+    m = art.manifest
+    return artifact_key(m.kind, m.name, m.stage, m.stage_version, config, [i.id for i in m.inputs])
+
+
+def test_the_retarget_plan_of_the_shipped_clips_is_the_priors_input(
+    bundle: dict[str, Artifact], tmp_path: Path
+) -> None:
+    from gmpctl.retarget.stage import (
+        STAGE,
+        STAGE_VERSION,
+        RetargetConfig,
+        expand_inputs,
+        plan_config,
+        precheck,
+    )
+
+    paths = expand_inputs([str(REPO / "data" / "mocap" / "*.bvh")])
+    config = RetargetConfig()
+    resolved = plan_config(config, paths, precheck(paths, config))
+    plan = ArtifactStore(tmp_path).plan(
+        kind="motion", name="unitree_g1", stage=STAGE, stage_version=STAGE_VERSION, config=resolved
+    )
+    # the id of today's shipped data and G1 profile (the bundle's prior was fitted on a
+    # motion made before task sections left the hash: 5a4cab41bbd8...)
+    assert plan.id == PINNED_MOTION_ID
+
+
+def test_the_prior_config_round_trips(bundle: dict[str, Artifact]) -> None:
+    from gmpctl.prior.stage import FitPriorConfig
+
+    art = bundle["prior"]
+    recorded = dict(art.manifest.config)
+    fields = {k: recorded[k] for k in FitPriorConfig.model_fields if k in recorded}
+    again = {**recorded, **FitPriorConfig.model_validate(fields).model_dump(mode="json")}
+    assert again == recorded and _key(art, again) == art.manifest.id
+
+
+def test_the_command_config_round_trips(bundle: dict[str, Artifact]) -> None:
+    from gmpctl.command.stage import FitCommandConfig
+
+    art = bundle["command"]
+    recorded = dict(art.manifest.config)
+    settings = {k: v for k, v in recorded.items() if k != "seed"}
+    again = {**FitCommandConfig.model_validate(settings).model_dump(mode="json"), "seed": 0}
+    assert again == recorded and _key(art, again) == art.manifest.id
+
+
+def test_the_policy_config_round_trips(bundle: dict[str, Artifact]) -> None:
+    from gmpctl.locomotion.stage import TrainStageConfig, recorded_config
+
+    art = bundle["policy"]
+    recorded = dict(art.manifest.config)
+    settings = {k: v for k, v in recorded.items() if k != "seed"}
+    again = recorded_config(TrainStageConfig.model_validate(settings), recorded["seed"])
+    assert len(again.pop("profile_sha256")) == 64
+    assert again == recorded and _key(art, again) == art.manifest.id
+
+
+def test_a_reward_edit_keeps_the_motion_id_and_changes_the_policy_id(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from gmpctl.core import robot_profile
+    from gmpctl.locomotion.stage import TrainStageConfig, recorded_config
+
+    base = robot_profile.load_robot_profile("unitree_g1")
+    rewards = base.rewards.model_copy(update={"feet_air_time_target": 0.2})
+    edited = base.model_copy(update={"rewards": rewards})
+    assert edited.motion_dict() == base.motion_dict()
+    assert edited.task_dict() != base.task_dict()
+    config = TrainStageConfig(profile="unitree_g1")
+    before = recorded_config(config, 0)
+    monkeypatch.setattr(robot_profile, "load_robot_profile", lambda name: edited)
+    after = recorded_config(config, 0)
+    assert before["profile_sha256"] != after["profile_sha256"]
