@@ -9,7 +9,7 @@ joints, K=14 keypoints) whose forward command cycles through the paper's speeds
 at speeds spread over 0.3-1.7 m/s. The signals are smooth gait-like sinusoids (stride
 frequency rising with speed) plus slow noise, with the base walking forward along a
 slowly turning heading. Measures only (no assertions): the median seconds over
-``--repeats`` runs of :func:`gmpctl.evaluate.metrics.evaluate_motion` with
+``--repeats`` runs of :func:`gmpctl.metrics.suite.evaluate_motion` with
 ``metrics={"fid", "dtw"}`` and the default protocol (12 s segments, 1 s stride).
 ``--no-command`` drops the command, so every segment takes the minimum over all
 reference windows instead of the velocity-matched one (far more DTWs).
@@ -27,7 +27,7 @@ import numpy.typing as npt
 
 from gmpctl.core.heading import quat_rotate, yaw_quat
 from gmpctl.core.motion import Motion
-from gmpctl.evaluate.metrics import PAPER_SPEEDS, evaluate_motion
+from gmpctl.metrics.suite import PAPER_SPEEDS, evaluate_motion
 
 FPS = 50.0
 JOINTS = 21

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from gmpctl.command.commands import parse_schedule, schedule_frames
+from gmpctl.core.commands import parse_schedule, schedule_frames
 from gmpctl.core.features import FeatureLayout, motion_to_features
 from gmpctl.core.robot_profile import load_robot_profile
 from gmpctl.core.store import ArtifactStore

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from gmpctl.command.commands import CommandConfig
 from gmpctl.command.env import LatentEnv, RewardConfig
+from gmpctl.core.commands import CommandConfig
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.prior.figures import Prior
 from gmpctl.prior.stage import load_prior

@@ -7,8 +7,8 @@ import pytest
 
 from gmpctl.command.stage import load_command, preset_config, run_fit_command
 from gmpctl.core.errors import InputError
+from gmpctl.core.evaluable import EvalOptions, to_evaluable
 from gmpctl.core.store import Artifact, ArtifactStore
-from gmpctl.evaluate.evaluable import EvalOptions, to_evaluable
 
 TINY = {
     "backprop": {"num_envs": 32, "horizon": 10, "iterations": 6, "checkpoint_every": 3},

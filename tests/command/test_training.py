@@ -8,10 +8,10 @@ import pytest
 import torch
 
 from gmpctl.command.backprop import BackpropConfig, train_backprop
-from gmpctl.command.commands import CommandConfig
 from gmpctl.command.encoder import follow
 from gmpctl.command.env import LatentEnv, RewardConfig
 from gmpctl.command.ppo import PPOConfig, train_ppo
+from gmpctl.core.commands import CommandConfig
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.prior.figures import Prior
 from gmpctl.prior.stage import load_prior

@@ -10,10 +10,10 @@ import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
+from gmpctl.core.evaluable import lineage_motion
 from gmpctl.core.motion_artifact import load_motions
 from gmpctl.core.robot_profile import load_robot_profile
 from gmpctl.core.store import Artifact, ArtifactStore
-from gmpctl.evaluate.evaluable import lineage_motion
 from gmpctl.locomotion.amp import write_dataset
 from gmpctl.locomotion.config import Randomization, TaskConfig
 from gmpctl.locomotion.env import LocomotionEnv

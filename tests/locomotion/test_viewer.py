@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import torch
 
-from gmpctl.command.commands import CommandConfig
+from gmpctl.core.commands import CommandConfig
 from gmpctl.core.errors import InputError
 from gmpctl.core.robot_profile import load_robot_profile
 from gmpctl.core.store import Artifact, ArtifactStore

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from gmpctl.core.errors import InputError
+from gmpctl.core.evaluable import EvalOptions, to_evaluable
 from gmpctl.core.features import FeatureLayout
 from gmpctl.core.store import Artifact, ArtifactStore
-from gmpctl.evaluate.evaluable import EvalOptions, to_evaluable
 from gmpctl.prior.figures import FigureConfig
 from gmpctl.prior.model import ModelConfig
 from gmpctl.prior.stage import FitPriorConfig, load_prior, run_fit_prior

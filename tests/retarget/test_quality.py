@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from gmpctl.core.robot_model import joint_limits
 from gmpctl.core.robot_profile import RobotProfile, load_robot_profile
 from gmpctl.retarget.human import HumanMotion
-from gmpctl.retarget.quality import foot_skate, horizontal_speed, joint_limits, quality_figures
+from gmpctl.retarget.quality import foot_skate, horizontal_speed, quality_figures
 from gmpctl.retarget.solver import RobotTrajectory, SolverStats
 
 FPS = 50.0

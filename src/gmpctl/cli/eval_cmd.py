@@ -291,7 +291,7 @@ def eval_(
     """Score motion against reference mocap: naturalness (JFID, KFID, JDTW, KDTW), tracking (MELV).
 
     REF is any evaluable artifact: motion, rollout, or a kind a later stage registers
-    (gmpctl.evaluate.evaluable); without REF the newest one. The reference is --reference
+    (gmpctl.core.evaluable); without REF the newest one. The reference is --reference
     or else the motion artifact found through REF's lineage. Writes an eval artifact with
     the figures, report.json (protocol, DTW matches) and distributions.png.
 

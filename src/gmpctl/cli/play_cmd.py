@@ -238,7 +238,7 @@ def _view(
             f"gmpctl play --viewer: {', '.join(given)} do not apply to the live viewer; "
             "drop them or drop --viewer"
         )
-    from gmpctl.command.commands import parse_command
+    from gmpctl.core.commands import parse_command
     from gmpctl.locomotion.viewer import check_display, run_viewer
 
     initial = parse_command(command) if command else (0.0, 0.0, 0.0)
@@ -272,7 +272,7 @@ def _commanded(
 
 def _command_frames(command: str | None, schedule: str | None, seconds: float | None) -> Any:
     """``(T, 3)`` commands at 50 fps of --command (held) or --schedule."""
-    from gmpctl.command.commands import parse_command, parse_schedule, schedule_frames
+    from gmpctl.core.commands import parse_command, parse_schedule, schedule_frames
     from gmpctl.core.conventions import DEFAULT_FPS as fps
 
     items = parse_schedule(schedule) if schedule else [(0.0, parse_command(command or "1.0"))]

@@ -176,8 +176,8 @@ def train(
     if anchor not in _ANCHORS:
         raise InputError(f"--anchor {anchor!r}: expected one of {', '.join(_ANCHORS)}")
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-    from gmpctl.command.commands import CommandConfig
     from gmpctl.command.stage import command_profile
+    from gmpctl.core.commands import CommandConfig
     from gmpctl.core.device import resolve_device
     from gmpctl.core.store import ArtifactStore
     from gmpctl.locomotion.config import Randomization, TaskConfig

@@ -19,7 +19,7 @@ Reward, per step (:class:`RewardConfig`):
   range (base height, roll, pitch beyond ``range_margin`` training standard deviations),
   which also ends the rollout (terminated, not timed out).
 
-Commands are redrawn at random times within the episode (:mod:`gmpctl.command.commands`),
+Commands are redrawn at random times within the episode (:mod:`gmpctl.core.commands`),
 so rollouts start, stop, speed up and turn.
 """
 
@@ -33,7 +33,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
-from gmpctl.command.commands import CommandConfig, sample_commands, sample_intervals
+from gmpctl.core.commands import CommandConfig, sample_commands, sample_intervals
 from gmpctl.core.features import FeatureLayout
 from gmpctl.prior.model import MotionCVAE
 

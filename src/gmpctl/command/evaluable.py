@@ -11,17 +11,17 @@ import dataclasses
 import numpy as np
 import torch
 
-from gmpctl.core.features import features_to_motion
-from gmpctl.core.motion import Motion
-from gmpctl.core.store import Artifact, ArtifactStore
-from gmpctl.evaluate.evaluable import (
+from gmpctl.core.evaluable import (
     EvalOptions,
     EvaluableMotion,
     lineage_motion,
     register_evaluable,
     select_names,
 )
-from gmpctl.evaluate.metrics import PAPER_EPISODE_SECONDS, PAPER_SPEEDS
+from gmpctl.core.features import features_to_motion
+from gmpctl.core.motion import Motion
+from gmpctl.core.store import Artifact, ArtifactStore
+from gmpctl.metrics.suite import PAPER_EPISODE_SECONDS, PAPER_SPEEDS
 
 #: Rollouts generated per commanded speed for ``gmpctl eval``.
 EVAL_ROLLOUTS = 8
@@ -60,7 +60,7 @@ def commanded_motions(
 def command_motion(store: ArtifactStore, art: Artifact, options: EvalOptions) -> EvaluableMotion:
     """The evaluable hook of kind ``command``."""
     from gmpctl.core.conventions import DEFAULT_FPS as model_fps
-    from gmpctl.evaluate.metrics import paper_commands
+    from gmpctl.metrics.suite import paper_commands
 
     names: list[str] = []
     motions: list[Motion] = []

@@ -25,9 +25,9 @@ import numpy as np
 import torch
 from pydantic import BaseModel, ConfigDict, Field
 
-from gmpctl.command.commands import COMPONENTS
 from gmpctl.command.encoder import CommandEncoder, follow
 from gmpctl.command.env import VelocityIndex
+from gmpctl.core.commands import COMPONENTS
 from gmpctl.core.motion import Motion
 from gmpctl.prior.figures import Prior, jfid, to_motions
 from gmpctl.prior.generate import generate
@@ -207,8 +207,8 @@ YAW_BAND = 0.3
 def real_at_speed(train: Sequence[Motion], window_s: float) -> dict[str, float | None]:
     """JFID of the training frames walking at each paper speed against all of them."""
     from gmpctl.core.features import FeatureLayout, motion_to_features
-    from gmpctl.evaluate.features import joint_features
-    from gmpctl.evaluate.fid import MIN_FRAMES, frechet_distance
+    from gmpctl.metrics.features import joint_features
+    from gmpctl.metrics.fid import MIN_FRAMES, frechet_distance
 
     layout = FeatureLayout.of(train[0])
     vx, yaw = VelocityIndex.of(layout).vx, VelocityIndex.of(layout).yaw

@@ -10,9 +10,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from gmpctl.command.commands import DEMO_SCHEDULE, DEMO_SECONDS, schedule_frames
 from gmpctl.command.encoder import CommandEncoder, follow
 from gmpctl.command.env import VelocityIndex
+from gmpctl.core.commands import DEMO_SCHEDULE, DEMO_SECONDS, schedule_frames
 from gmpctl.prior.figures import Prior
 
 Schedule = Sequence[tuple[float, tuple[float, float, float]]]

@@ -2,7 +2,7 @@
 
 The artifact holds ``encoder.pt`` (the :class:`~gmpctl.command.encoder.CommandEncoder`
 state dict), ``encoder.json`` (its sizes), ``tracking.png`` (commanded against generated
-base velocity over :data:`~gmpctl.command.commands.DEMO_SCHEDULE`), the TensorBoard logs,
+base velocity over :data:`~gmpctl.core.commands.DEMO_SCHEDULE`), the TensorBoard logs,
 and in its manifest the config, the training history and the tracking and naturalness
 figures (:mod:`gmpctl.command.figures`). Its input is the prior; the decoder, the
 normalisation and the start frames are read from there. Checkpoints go to
@@ -22,12 +22,12 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field
 
 from gmpctl.command.backprop import BackpropConfig, train_backprop
-from gmpctl.command.commands import CommandConfig
 from gmpctl.command.encoder import CommandEncoder
 from gmpctl.command.env import LatentEnv, RewardConfig
 from gmpctl.command.figures import TrackingConfig, naturalness, targets_met, tracking
 from gmpctl.command.ppo import PPOConfig, train_ppo
 from gmpctl.core.checkpoint import load_checkpoint
+from gmpctl.core.commands import CommandConfig
 from gmpctl.core.errors import InputError
 from gmpctl.core.motion import Motion
 from gmpctl.core.runs import copy_tensorboard, open_run_dir
@@ -106,8 +106,8 @@ def input_prior(store: ArtifactStore, ref: str | None) -> Artifact:
 
 def training_motions(store: ArtifactStore, prior_art: Artifact) -> list[Motion]:
     """The clips the prior was trained on (its lineage's motion, held-aside clips out)."""
+    from gmpctl.core.evaluable import lineage_motion
     from gmpctl.core.motion_artifact import load_motions
-    from gmpctl.evaluate.evaluable import lineage_motion
 
     motion_art = lineage_motion(store, prior_art)
     if motion_art is None:

@@ -13,6 +13,7 @@ configuration vector (pinocchio stores the free-flyer quaternion as xyzw).
 from __future__ import annotations
 
 import importlib.resources
+import json
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -292,7 +293,6 @@ class MujocoIndex:
     joint_ids: IntArray
     qpos_adr: IntArray
     dof_adr: IntArray
-    joint_range: FloatArray
     locked_qpos_adr: IntArray
     locked_values: FloatArray
     actuator_ids: IntArray
@@ -390,7 +390,6 @@ def mujoco_index(profile: RobotProfile, model: mujoco.MjModel) -> MujocoIndex:
         joint_ids=np.array(jids, dtype=np.int64),
         qpos_adr=np.array([model.jnt_qposadr[j] for j in jids], dtype=np.int64),
         dof_adr=np.array([model.jnt_dofadr[j] for j in jids], dtype=np.int64),
-        joint_range=np.array([model.jnt_range[j] for j in jids], dtype=np.float64),
         locked_qpos_adr=np.array([model.jnt_qposadr[j] for j, _ in locked_present], dtype=np.int64),
         locked_values=np.array([v for _, v in locked_present], dtype=np.float64),
         actuator_ids=np.array([act_of_joint.get(j, -1) for j in jids], dtype=np.int64),
@@ -435,6 +434,12 @@ class PinocchioRobot:
     default_base_height: float
     locked_q_idx: IntArray
     locked_values: FloatArray
+
+    def active_limits(self) -> tuple[FloatArray, FloatArray]:
+        """(J,) lower and upper position limits of the active joints, profile order."""
+        lower = np.array(self.model.lowerPositionLimit)[self.q_idx].astype(np.float64)
+        upper = np.array(self.model.upperPositionLimit)[self.q_idx].astype(np.float64)
+        return lower, upper
 
     def q(
         self,
@@ -540,3 +545,16 @@ def load_pinocchio_model(profile: RobotProfile, *, lock_joints: bool = True) -> 
         locked_q_idx=np.array([q_index(n) for n, _ in locked], dtype=np.int64),
         locked_values=np.array([v for _, v in locked], dtype=np.float64),
     )
+
+
+_LIMITS: dict[str, tuple[FloatArray, FloatArray]] = {}
+
+
+def joint_limits(profile: RobotProfile) -> tuple[FloatArray, FloatArray]:
+    """(J,) lower and upper limits of the profile's active joints (the one owner of joint
+    limits: retargeting bounds, quality figures and the prior's figures read them here;
+    the MuJoCo model's ranges are the same numbers, read from the same file)."""
+    key = json.dumps([str(profile.source), profile.canonical_dict()], sort_keys=True)
+    if key not in _LIMITS:
+        _LIMITS[key] = load_pinocchio_model(profile).active_limits()
+    return _LIMITS[key]

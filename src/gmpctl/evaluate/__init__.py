@@ -1,1 +1,2 @@
-"""Stage 5: naturalness and tracking metrics."""
+"""Stage 5, `gmpctl eval`: scores an evaluable artifact against its reference with the
+metric library (:mod:`gmpctl.metrics`)."""

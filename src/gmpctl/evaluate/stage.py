@@ -1,12 +1,12 @@
 """The eval stage: an evaluable artifact vs a reference motion artifact -> an eval artifact.
 
-The evaluated artifact (any kind registered in :mod:`gmpctl.evaluate.evaluable`; the
+The evaluated artifact (any kind registered in :mod:`gmpctl.core.evaluable`; the
 newest one when no ref is given) yields the motions to score; the reference is the
 ``--reference`` artifact or, without one, the motion artifact found through the
 evaluated artifact's lineage. Clip selections (glob patterns) pick the evaluated and the
 reference clips; ``holdout`` leaves every evaluated clip (and any reference clip from
 the same source file, e.g. its mirror) out of the reference, for "one clip against
-the others". The figures come from :func:`gmpctl.evaluate.metrics.evaluate_motion`;
+the others". The figures come from :func:`gmpctl.metrics.suite.evaluate_motion`;
 MELV uses the robot profile's ``rewards.task.lin_vel_tracking.weight``.
 
 The eval artifact records the metrics and protocol settings and the resolved clip
@@ -28,19 +28,19 @@ import numpy as np
 import numpy.typing as npt
 
 from gmpctl.core.errors import InputError
+from gmpctl.core.evaluable import (
+    EvalOptions,
+    evaluable_kinds,
+    select_names,
+    to_evaluable,
+)
 from gmpctl.core.heading import rotate_into_heading
 from gmpctl.core.motion import META_PROFILE, META_SOURCE, Motion
 from gmpctl.core.motion_artifact import clip_files, load_motions
 from gmpctl.core.store import Artifact, ArtifactStore
-from gmpctl.evaluate.evaluable import (
-    EvalOptions,
-    newest_evaluable,
-    select_names,
-    to_evaluable,
-)
-from gmpctl.evaluate.features import check_comparable, check_same_profile
-from gmpctl.evaluate.melv import DEFAULT_LIN_VEL_WEIGHT
-from gmpctl.evaluate.metrics import (
+from gmpctl.metrics.features import check_comparable, check_same_profile
+from gmpctl.metrics.melv import DEFAULT_LIN_VEL_WEIGHT
+from gmpctl.metrics.suite import (
     DEFAULT_SEGMENT_SECONDS,
     DEFAULT_STRIDE_SECONDS,
     METRIC_NAMES,
@@ -89,6 +89,18 @@ class Protocol:
 
 
 # --------------------------------------------------------------------------- inputs
+
+
+def newest_evaluable(store: ArtifactStore) -> Artifact:
+    """The most recently created artifact of an evaluable kind."""
+    kinds = evaluable_kinds()
+    arts = [a for kind in kinds for a in store.artifacts(kind)]
+    if not arts:
+        raise InputError(
+            f"store {store.root}: no artifact of kind {', '.join(kinds)} to evaluate; "
+            "run `gmpctl retarget` first or give a REF"
+        )
+    return max(arts, key=lambda a: a.manifest.created_at)
 
 
 def check_metrics(metrics: Collection[str]) -> list[str]:

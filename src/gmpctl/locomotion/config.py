@@ -6,7 +6,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from gmpctl.command.commands import CommandConfig
+from gmpctl.core.commands import CommandConfig
 
 Guidance = Literal["gmp", "none", "amp", "clock"]
 Anchor = Literal["reset", "continuous", "drift", "interval"]

@@ -39,7 +39,7 @@ import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
-from gmpctl.command.commands import sample_commands, sample_intervals
+from gmpctl.core.commands import sample_commands, sample_intervals
 from gmpctl.core.robot_profile import RobotProfile
 from gmpctl.locomotion import gait
 from gmpctl.locomotion.amp import amp_observation

@@ -8,15 +8,15 @@ from __future__ import annotations
 import numpy as np
 
 from gmpctl.core.errors import InputError
-from gmpctl.core.store import Artifact, ArtifactStore
-from gmpctl.evaluate.evaluable import (
+from gmpctl.core.evaluable import (
     EvalOptions,
     EvaluableMotion,
     lineage_motion,
     register_evaluable,
     select_names,
 )
-from gmpctl.evaluate.metrics import PAPER_EPISODE_SECONDS, PAPER_SPEEDS
+from gmpctl.core.store import Artifact, ArtifactStore
+from gmpctl.metrics.suite import PAPER_EPISODE_SECONDS, PAPER_SPEEDS
 
 #: Rollouts per commanded speed.
 EVAL_ROLLOUTS = 4
@@ -25,8 +25,8 @@ EVAL_ROLLOUTS = 4
 def policy_motion(store: ArtifactStore, art: Artifact, options: EvalOptions) -> EvaluableMotion:
     """The evaluable hook of kind ``policy``."""
     from gmpctl.core.conventions import DEFAULT_FPS
-    from gmpctl.evaluate.metrics import paper_commands
     from gmpctl.locomotion.rollout import roll_out
+    from gmpctl.metrics.suite import paper_commands
 
     per_speed = paper_commands(DEFAULT_FPS, PAPER_SPEEDS, PAPER_EPISODE_SECONDS)
     commands = np.stack([c for c in per_speed.values() for _ in range(EVAL_ROLLOUTS)])

@@ -232,8 +232,8 @@ def run_folder(
 
 def _train_motions(store: ArtifactStore, command: Artifact) -> dict[str, Any]:
     """The clips the command's prior was trained on (the motion at the lineage's root)."""
+    from gmpctl.core.evaluable import lineage_motion
     from gmpctl.core.motion_artifact import load_motions
-    from gmpctl.evaluate.evaluable import lineage_motion
 
     motion = lineage_motion(store, command)
     if motion is None:
@@ -245,7 +245,7 @@ def _train_motions(store: ArtifactStore, command: Artifact) -> dict[str, Any]:
 
 def start_states_of(store: ArtifactStore, command: Artifact, profile: Any) -> Any:
     """Episode start states from the clips the command's prior was trained on."""
-    from gmpctl.command.commands import CommandConfig
+    from gmpctl.core.commands import CommandConfig
     from gmpctl.locomotion.start import start_states
 
     cc = CommandConfig.from_profile(profile.name)

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from gmpctl.command.commands import CommandConfig
+from gmpctl.core.commands import CommandConfig
 from gmpctl.core.errors import InputError
 from gmpctl.core.store import Artifact, ArtifactStore
 

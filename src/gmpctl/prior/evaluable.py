@@ -4,15 +4,15 @@ against the motion the prior was fitted on (its lineage's motion artifact)."""
 
 from __future__ import annotations
 
-from gmpctl.core.motion import Motion
-from gmpctl.core.store import Artifact, ArtifactStore
-from gmpctl.evaluate.evaluable import (
+from gmpctl.core.evaluable import (
     EvalOptions,
     EvaluableMotion,
     lineage_motion,
     register_evaluable,
     select_names,
 )
+from gmpctl.core.motion import Motion
+from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.prior.figures import FigureConfig
 
 #: Rollouts generated for ``gmpctl eval`` (each ``FigureConfig().frames`` frames).

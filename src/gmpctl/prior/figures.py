@@ -148,8 +148,8 @@ def _random_pair_rms(prior: Prior, gen: torch.Generator, pairs: int = 1000) -> f
 
 
 def jfid(evaluated: Sequence[Motion], reference: Sequence[Motion]) -> float:
-    """JFID as ``gmpctl eval`` computes it (:func:`gmpctl.evaluate.metrics.evaluate_motion`)."""
-    from gmpctl.evaluate.metrics import evaluate_motion
+    """JFID as ``gmpctl eval`` computes it (:func:`gmpctl.metrics.suite.evaluate_motion`)."""
+    from gmpctl.metrics.suite import evaluate_motion
 
     return float(evaluate_motion(evaluated, reference, metrics={"fid"})["JFID"])
 

@@ -100,8 +100,8 @@ def _run_dir(store: ArtifactStore, folder: str, resume: bool) -> Path:
 
 
 def _limits(layout: FeatureLayout) -> tuple[FloatArray, FloatArray]:
+    from gmpctl.core.robot_model import joint_limits
     from gmpctl.core.robot_profile import load_robot_profile
-    from gmpctl.retarget.quality import joint_limits
 
     return joint_limits(load_robot_profile(layout.profile or "unitree_g1"))
 

@@ -701,7 +701,7 @@ def load_robot_kinematics(profile: RobotProfile) -> RobotKinematics:
     """Pinocchio model, tree, keypoints, foot geometry and joint limits of ``profile``."""
     robot = load_pinocchio_model(profile)
     tree = kinematic_tree(robot)
-    model = robot.model
+    lower, upper = robot.active_limits()
     # Only the foot bodies' collision geoms are read. Without meshes the model compiles in
     # ms instead of ~0.5 s; feet that collide through meshes need the full model.
     mj_model = load_mujoco_model(profile, scene=False, meshes=False)
@@ -716,8 +716,8 @@ def load_robot_kinematics(profile: RobotProfile) -> RobotKinematics:
         tree=tree,
         keypoints=keypoint_set(robot),
         feet=feet,
-        lower=np.array(model.lowerPositionLimit)[robot.q_idx].astype(np.float64),
-        upper=np.array(model.upperPositionLimit)[robot.q_idx].astype(np.float64),
+        lower=lower,
+        upper=upper,
         default_joints=robot.default_joints.copy(),
         foot_bodies=_foot_bodies(profile, mj_model),
     )

@@ -21,33 +21,18 @@ for its entry (and is ignored by ``max``).
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from gmpctl.core.robot_model import joint_limits
 from gmpctl.core.robot_profile import RobotProfile
 from gmpctl.retarget.gates import mapping_figures
 from gmpctl.retarget.human import FEET, HumanMotion
 from gmpctl.retarget.solver import RobotTrajectory
 
 FloatArray = npt.NDArray[np.float64]
-
-_LIMITS: dict[str, tuple[FloatArray, FloatArray]] = {}
-
-
-def joint_limits(profile: RobotProfile) -> tuple[FloatArray, FloatArray]:
-    """(J,) lower and upper limits of the active joints (pinocchio model, cached)."""
-    key = json.dumps(profile.canonical_dict(), sort_keys=True)
-    if key not in _LIMITS:
-        from gmpctl.core.robot_model import load_pinocchio_model
-
-        robot = load_pinocchio_model(profile)
-        lower = np.array(robot.model.lowerPositionLimit)[robot.q_idx].astype(np.float64)
-        upper = np.array(robot.model.upperPositionLimit)[robot.q_idx].astype(np.float64)
-        _LIMITS[key] = (lower, upper)
-    return _LIMITS[key]
 
 
 def horizontal_speed(points: FloatArray, fps: float) -> FloatArray:

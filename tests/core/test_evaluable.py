@@ -12,21 +12,20 @@ import numpy as np
 import pytest
 
 import gmpctl
+from gmpctl.core import evaluable
 from gmpctl.core.errors import InputError
-from gmpctl.core.motion import Motion
-from gmpctl.core.store import Artifact, ArtifactStore
-from gmpctl.evaluate import evaluable
-from gmpctl.evaluate.evaluable import (
+from gmpctl.core.evaluable import (
     EvalOptions,
     EvaluableMotion,
     evaluable_kinds,
     lineage_motion,
-    newest_evaluable,
     register_evaluable,
     select_names,
     to_evaluable,
 )
-from gmpctl.evaluate.stage import run_eval
+from gmpctl.core.motion import Motion
+from gmpctl.core.store import Artifact, ArtifactStore
+from gmpctl.evaluate.stage import newest_evaluable, run_eval
 from helpers import write_clips
 
 FPS = 50.0
@@ -179,7 +178,7 @@ def test_subpackage_evaluable_modules_are_discovered(
     package.mkdir()
     (package / "__init__.py").write_text("")
     (package / "evaluable.py").write_text(
-        "from gmpctl.evaluate.evaluable import clip_layout_motion, register_evaluable\n"
+        "from gmpctl.core.evaluable import clip_layout_motion, register_evaluable\n"
         "register_evaluable('command', clip_layout_motion)\n"
     )
     monkeypatch.setattr(gmpctl, "__path__", [*gmpctl.__path__, str(tmp_path)])

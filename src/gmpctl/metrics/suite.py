@@ -2,11 +2,11 @@
 
 :func:`evaluate_motion` compares evaluated motions (policy rollouts) with reference
 motions (retargeted mocap clips) of the same robot; features are J and K of
-:mod:`gmpctl.evaluate.features`. The protocol, also returned as a dict for manifests:
+:mod:`gmpctl.metrics.features`. The protocol, also returned as a dict for manifests:
 
-* **FID** (:mod:`gmpctl.evaluate.fid`): all frames of all evaluated motions against all
+* **FID** (:mod:`gmpctl.metrics.fid`): all frames of all evaluated motions against all
   frames of all reference clips, once for J (JFID) and once for K (KFID).
-* **DTW** (:mod:`gmpctl.evaluate.dtw`): each evaluated motion is cut into consecutive,
+* **DTW** (:mod:`gmpctl.metrics.dtw`): each evaluated motion is cut into consecutive,
   non-overlapping segments of ``segment_seconds`` (default 12 s, 600 frames at 50 fps;
   a trailing remainder shorter than a segment is dropped and counted; a motion shorter
   than one segment is one segment of its own length). Each segment is compared with
@@ -18,7 +18,7 @@ motions (retargeted mocap clips) of the same robot; features are J and K of
   window without. JDTW / KDTW are the mean over all segments of the DTW sums;
   ``*_per_frame`` the mean of those sums divided by the segment length. All motions
   must share one fps for DTW.
-* **MELV** (:mod:`gmpctl.evaluate.melv`): each evaluated motion is one episode; ``None``
+* **MELV** (:mod:`gmpctl.metrics.melv`): each evaluated motion is one episode; ``None``
   when the evaluated motions have no command.
 
 :func:`evaluate_speed_protocol` runs the paper's protocol: forward commands of 0.5, 1.0
@@ -37,16 +37,16 @@ import numpy.typing as npt
 from gmpctl.core.errors import InputError
 from gmpctl.core.heading import rotate_into_heading
 from gmpctl.core.motion import Motion
-from gmpctl.evaluate.dtw import WindowMatch, best_window_dtw
-from gmpctl.evaluate.features import (
+from gmpctl.metrics.dtw import WindowMatch, best_window_dtw
+from gmpctl.metrics.features import (
     check_comparable,
     check_same_profile,
     joint_features,
     keypoint_features,
     stacked_features,
 )
-from gmpctl.evaluate.fid import MIN_FRAMES, frechet_distance
-from gmpctl.evaluate.melv import DEFAULT_LIN_VEL_WEIGHT, TRACKING_SHARPNESS, episode_melvs
+from gmpctl.metrics.fid import MIN_FRAMES, frechet_distance
+from gmpctl.metrics.melv import DEFAULT_LIN_VEL_WEIGHT, TRACKING_SHARPNESS, episode_melvs
 
 FloatArray = npt.NDArray[np.float64]
 

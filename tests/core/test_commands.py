@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from gmpctl.command.commands import (
+from gmpctl.core.commands import (
     CommandConfig,
     parse_command,
     parse_schedule,

@@ -3,8 +3,10 @@
 An *evaluable* artifact yields motion to score: a function registered for its kind
 turns it into an :class:`EvaluableMotion` (the motions, their names, the reference
 artifact found through its lineage, and a label for people). The metric code
-(:mod:`gmpctl.evaluate.metrics`, :mod:`gmpctl.evaluate.stage`) only ever sees that
-result, so adding a kind never means editing it.
+(:mod:`gmpctl.metrics.suite`, :mod:`gmpctl.evaluate.stage`) only ever sees that
+result, so adding a kind never means editing it. The hook's types live in core, so a
+stage that makes its kind evaluable imports core only, and the eval stage, above every
+stage, finds the hooks by kind.
 
 Built in: ``motion`` and ``rollout`` (both keep their motion as ``clips/<clip>.mcap``,
 :mod:`gmpctl.core.motion_artifact`); their reference is the nearest ancestor of kind
@@ -14,7 +16,7 @@ retargeted motion artifact has none, so ``gmpctl eval`` asks for ``--reference``
 Registering a kind from its own package (e.g. the prior, which generates motion)::
 
     # src/gmpctl/prior/evaluable.py
-    from gmpctl.evaluate.evaluable import (
+    from gmpctl.core.evaluable import (
         EvalOptions, EvaluableMotion, lineage_motion, register_evaluable,
     )
 
@@ -118,7 +120,7 @@ def _discover() -> None:
     import gmpctl
 
     for info in pkgutil.iter_modules(gmpctl.__path__):
-        if not info.ispkg or info.name == "evaluate":
+        if not info.ispkg or info.name in ("core", "evaluate"):
             continue
         folders = [os.path.join(root, info.name) for root in gmpctl.__path__]
         if any(m.name == "evaluable" for m in pkgutil.iter_modules(folders)):
@@ -150,18 +152,6 @@ def to_evaluable(store: ArtifactStore, art: Artifact, options: EvalOptions) -> E
     if not result.motions:
         raise InputError(f"{art.ref}: no motion to evaluate; expected at least one clip")
     return result
-
-
-def newest_evaluable(store: ArtifactStore) -> Artifact:
-    """The most recently created artifact of an evaluable kind."""
-    kinds = evaluable_kinds()
-    arts = [a for kind in kinds for a in store.artifacts(kind)]
-    if not arts:
-        raise InputError(
-            f"store {store.root}: no artifact of kind {', '.join(kinds)} to evaluate; "
-            "run `gmpctl retarget` first or give a REF"
-        )
-    return max(arts, key=lambda a: a.manifest.created_at)
 
 
 def lineage_motion(store: ArtifactStore, art: Artifact) -> Artifact | None:

@@ -12,12 +12,12 @@ import pytest
 from gmpctl.core.errors import InputError
 from gmpctl.core.heading import quat_multiply, quat_rotate, yaw_quat
 from gmpctl.core.motion import Motion
-from gmpctl.evaluate.features import (
+from gmpctl.metrics.features import (
     check_same_profile,
     joint_features,
     keypoint_features,
 )
-from gmpctl.evaluate.metrics import (
+from gmpctl.metrics.suite import (
     PAPER_SPEEDS,
     evaluate_motion,
     evaluate_speed_protocol,

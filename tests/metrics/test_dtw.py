@@ -10,8 +10,8 @@ import pytest
 from dtaidistance import dtw_ndim
 
 from gmpctl.core.errors import InputError
-from gmpctl.evaluate import dtw as dtw_module
-from gmpctl.evaluate.dtw import (
+from gmpctl.metrics import dtw as dtw_module
+from gmpctl.metrics.dtw import (
     Window,
     best_window_dtw,
     candidate_windows,

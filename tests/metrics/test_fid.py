@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg
 
 from gmpctl.core.errors import InputError
-from gmpctl.evaluate.fid import Method, frechet_distance
+from gmpctl.metrics.fid import Method, frechet_distance
 
 
 def exact_sample(mu: np.ndarray, variances: np.ndarray, n: int, seed: int) -> np.ndarray:

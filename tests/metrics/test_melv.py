@@ -8,7 +8,7 @@ import pytest
 from gmpctl.core.errors import InputError
 from gmpctl.core.heading import quat_rotate, yaw_quat
 from gmpctl.core.motion import Motion
-from gmpctl.evaluate.melv import episode_melvs, frame_rewards, melv
+from gmpctl.metrics.melv import episode_melvs, frame_rewards, melv
 
 
 def walking(
