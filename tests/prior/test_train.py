@@ -8,8 +8,8 @@ import pytest
 import torch
 
 from gmpctl.core.errors import InputError
-from gmpctl.prior.generate import generate
 from gmpctl.prior.model import ModelConfig, MotionCVAE
+from gmpctl.prior.sampling import generate
 from gmpctl.prior.train import (
     PRESETS,
     TrainConfig,

@@ -92,7 +92,7 @@ def fit_command(
     against the unconditioned prior). Writes a command artifact with a tracking plot;
     checkpoints and TensorBoard logs go to <store>/runs/fit-command/.
     """
-    from gmpctl.command.stage import preset_config, run_fit_command, training_profile
+    from gmpctl.command import preset_config, run_fit_command, training_profile
     from gmpctl.core.device import resolve_device
     from gmpctl.core.store import ArtifactStore
 

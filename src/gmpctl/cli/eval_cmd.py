@@ -179,7 +179,7 @@ def _check_refs(store: ArtifactStore, refs: Sequence[str], name: str | None) -> 
 
 def _payload(art: Artifact, reused: bool) -> dict[str, Any]:
     """The per-artifact JSON result of one evaluation."""
-    from gmpctl.evaluate.stage import PLOT_FILE, REPORT_FILE
+    from gmpctl.evaluate import PLOT_FILE, REPORT_FILE
 
     m = art.manifest
     figs = {k: m.metrics[k] for k in (*FIGURE_TEXT, "MELV_note") if k in m.metrics}
@@ -329,7 +329,7 @@ def eval_(
     gmpctl eval rollout:a rollout:b --reference motion:g1
     """
     from gmpctl.core.store import ArtifactStore
-    from gmpctl.evaluate.stage import ClipSelection, Protocol, run_eval
+    from gmpctl.evaluate import ClipSelection, Protocol, run_eval
 
     out = Output(as_json)
     check_device_spec(device)

@@ -135,7 +135,7 @@ def play(
 
     markers = None
     if art.manifest.kind == "policy":
-        from gmpctl.locomotion.rollout import record_rollout, reference_markers
+        from gmpctl.locomotion import record_rollout, reference_markers
 
         cmd = _command_frames(command, schedule, seconds)
         rollout, rec = record_rollout(ArtifactStore(store), art, cmd, seed=seed)
@@ -151,7 +151,7 @@ def play(
         seconds = None
     elif art.manifest.kind == "prior":
         from gmpctl.core.device import resolve_device
-        from gmpctl.prior.evaluable import generate_motions
+        from gmpctl.prior import generate_motions
 
         name = "sample0"
         gen = generate_motions(art, n=1, frames=frames, seed=seed, device=resolve_device(device))
@@ -177,8 +177,7 @@ def play(
         result["rollout"] = rollout.ref
         result["fell"] = rec.fell
     if plot is not None:
-        from gmpctl.locomotion.rollout import read_extras
-        from gmpctl.locomotion.tracking_plot import plot_tracking
+        from gmpctl.locomotion import plot_tracking, read_extras
 
         if motion.command is None:
             raise InputError(f"--plot: clip {name!r} of {art.ref} has no command to plot against")
@@ -190,7 +189,7 @@ def play(
         write_motion(mcap, motion)
         result["mcap"] = str(mcap)
     if video is not None:
-        from gmpctl.play.video import write_video
+        from gmpctl.play import write_video
 
         profile = load_robot_profile(motion.metadata.get("profile", "unitree_g1"))
         out.note(f"rendering {motion.n_frames} frames of {name} to {video}")
@@ -239,7 +238,7 @@ def _view(
             "drop them or drop --viewer"
         )
     from gmpctl.core.commands import parse_command
-    from gmpctl.locomotion.viewer import check_display, run_viewer
+    from gmpctl.locomotion import check_display, run_viewer
 
     initial = parse_command(command) if command else (0.0, 0.0, 0.0)
     check_display()  # before loading anything
@@ -261,7 +260,7 @@ def _commanded(
     device: str,
 ) -> Motion:
     """The reference motion a command artifact generates for --command or --schedule."""
-    from gmpctl.command.evaluable import commanded_motions
+    from gmpctl.command import commanded_motions
 
     cmd = _command_frames(command, schedule, seconds)
     motions = commanded_motions(store, art, cmd, n=1, seed=seed, device=device)

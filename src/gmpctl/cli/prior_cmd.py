@@ -102,8 +102,7 @@ def fit_prior(
     """
     from gmpctl.core.device import resolve_device
     from gmpctl.core.store import ArtifactStore
-    from gmpctl.prior.stage import FitPriorConfig, run_fit_prior
-    from gmpctl.prior.train import preset_config
+    from gmpctl.prior import FitPriorConfig, preset_config, run_fit_prior
 
     out = Output(as_json)
     set_torch_threads(threads)

@@ -77,7 +77,7 @@ def check(
     problem (the report is printed first)."""
     from gmpctl.core.robot_profile import load_robot_profile
     from gmpctl.core.skeleton_profile import load_skeleton_profile
-    from gmpctl.retarget.profile_check import check_profile
+    from gmpctl.retarget import check_profile
 
     out = Output(as_json)
     report = check_profile(

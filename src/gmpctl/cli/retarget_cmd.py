@@ -45,7 +45,7 @@ def _table(per_clip: dict[str, dict[str, Any]]) -> Table:
 
 
 def _fmt(fmt: str, value: Any) -> str:
-    from gmpctl.retarget.stage import scalar
+    from gmpctl.retarget import scalar
 
     number = scalar(value)
     return fmt.format(int(number)) if fmt == "{:d}" else fmt.format(number)
@@ -106,7 +106,7 @@ def retarget(
     Writes one motion artifact with an MCAP log per clip (and mirror).
     """
     from gmpctl.core.store import ArtifactStore
-    from gmpctl.retarget.stage import RetargetConfig, run_retarget
+    from gmpctl.retarget import RetargetConfig, run_retarget
 
     out = Output(as_json)
     check_device_spec(device)

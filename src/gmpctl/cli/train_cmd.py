@@ -176,13 +176,17 @@ def train(
     if anchor not in _ANCHORS:
         raise InputError(f"--anchor {anchor!r}: expected one of {', '.join(_ANCHORS)}")
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-    from gmpctl.command.stage import command_profile
+    from gmpctl.command import command_profile
     from gmpctl.core.commands import CommandConfig
     from gmpctl.core.device import resolve_device
     from gmpctl.core.store import ArtifactStore
-    from gmpctl.locomotion.config import Randomization, TaskConfig
-    from gmpctl.locomotion.stage import TrainStageConfig, run_train
-    from gmpctl.locomotion.train import PPOSettings
+    from gmpctl.locomotion import (
+        PPOSettings,
+        Randomization,
+        TaskConfig,
+        TrainStageConfig,
+        run_train,
+    )
 
     robot = command_profile(ArtifactStore(store), command)  # the robot the prior learnt
     task = TaskConfig(

@@ -12,7 +12,8 @@ import torch
 from torch import nn
 
 from gmpctl.core.errors import InputError
-from gmpctl.prior.model import MotionCVAE, mlp
+from gmpctl.core.nn import mlp
+from gmpctl.prior import MotionCVAE
 
 
 class CommandEncoder(nn.Module):

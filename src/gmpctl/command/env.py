@@ -35,7 +35,7 @@ from tensordict import TensorDict
 
 from gmpctl.core.commands import CommandConfig, sample_commands, sample_intervals
 from gmpctl.core.features import FeatureLayout
-from gmpctl.prior.model import MotionCVAE
+from gmpctl.prior import MotionCVAE
 
 
 class RewardConfig(BaseModel):

@@ -29,8 +29,7 @@ from gmpctl.command.encoder import CommandEncoder, follow
 from gmpctl.command.env import VelocityIndex
 from gmpctl.core.commands import COMPONENTS
 from gmpctl.core.motion import Motion
-from gmpctl.prior.figures import Prior, jfid, to_motions
-from gmpctl.prior.generate import generate
+from gmpctl.prior import Prior, generate, jfid, to_motions
 
 Command = tuple[float, float, float]
 

@@ -13,7 +13,7 @@ import torch
 from gmpctl.command.encoder import CommandEncoder, follow
 from gmpctl.command.env import VelocityIndex
 from gmpctl.core.commands import DEMO_SCHEDULE, DEMO_SECONDS, schedule_frames
-from gmpctl.prior.figures import Prior
+from gmpctl.prior import Prior
 
 Schedule = Sequence[tuple[float, tuple[float, float, float]]]
 

@@ -32,7 +32,7 @@ from gmpctl.core.errors import InputError
 from gmpctl.core.motion import Motion
 from gmpctl.core.runs import copy_tensorboard, open_run_dir
 from gmpctl.core.store import Artifact, ArtifactStore
-from gmpctl.prior.figures import Prior
+from gmpctl.prior import Prior
 
 STAGE = "fit-command"
 #: Bump when the algorithm changes what it outputs for the same config.
@@ -152,7 +152,7 @@ def run_fit_command(
     on_iteration: IterationCallback | None = None,
 ) -> tuple[Artifact, bool]:
     """Fit the encoder; returns the artifact and whether an identical one was reused."""
-    from gmpctl.prior.stage import load_prior
+    from gmpctl.prior import load_prior
 
     prior_art = input_prior(store, ref)
     prior = load_prior(prior_art, device)
@@ -244,7 +244,7 @@ class CommandModel:
 
 def load_command(store: ArtifactStore, art: Artifact, device: str = "cpu") -> CommandModel:
     """The prior (from the artifact's input) and the encoder of a command artifact."""
-    from gmpctl.prior.stage import load_prior
+    from gmpctl.prior import load_prior
 
     if art.manifest.kind != "command":
         raise InputError(f"{art.ref}: a {art.manifest.kind} artifact; expected a command encoder")

@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import torch
 
-from gmpctl.command.encoder import CommandEncoder
+from gmpctl.command import CommandEncoder
 from gmpctl.core.features import MIN_STD
-from gmpctl.prior.figures import Prior
+from gmpctl.prior import Prior
 
 
 class ReferenceGenerator:
@@ -77,7 +77,7 @@ def reference_from_artifact(
     store: object, art: object, num_envs: int, device: str = "cpu"
 ) -> ReferenceGenerator:
     """The generator of a ``command`` artifact (its prior and encoder)."""
-    from gmpctl.command.stage import load_command
+    from gmpctl.command import load_command
 
     model = load_command(store, art, device)  # type: ignore[arg-type]
     return ReferenceGenerator(model.prior, model.encoder, num_envs, device)

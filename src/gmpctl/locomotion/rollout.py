@@ -42,10 +42,9 @@ class Recording:
 
 
 def _eval_task(art: Artifact, randomized: bool = False) -> tuple[Any, TaskConfig]:
-    from gmpctl.locomotion.stage import TrainStageConfig
+    from gmpctl.locomotion.stage import settings_of
 
-    body = {k: v for k, v in art.manifest.config.items() if k != "seed"}
-    config = TrainStageConfig.model_validate(body)
+    config = settings_of(art)
     quiet: dict[str, Any] = {"episode_s": 1e6}
     if not randomized:
         quiet["randomization"] = Randomization.off()

@@ -184,6 +184,16 @@ _LATER_SETTINGS: dict[str, dict[str, Any]] = {
 }
 
 
+#: Keys of a policy's recorded config that are not settings (added when it is recorded).
+_RECORDED_ONLY = ("seed", "profile_sha256")
+
+
+def settings_of(art: Artifact) -> TrainStageConfig:
+    """The settings a policy artifact was trained with (its recorded config)."""
+    body = {k: v for k, v in art.manifest.config.items() if k not in _RECORDED_ONLY}
+    return TrainStageConfig.model_validate(body)
+
+
 def recorded_config(config: TrainStageConfig, seed: int) -> dict[str, Any]:
     """The recorded (and hashed) config of a policy: the settings without the wall-time
     budget, later settings at their default left out, and the seed."""
@@ -282,8 +292,7 @@ def load_policy(art: Artifact, env: Any) -> Callable[[torch.Tensor], torch.Tenso
 
     if art.manifest.kind != "policy":
         raise InputError(f"{art.ref}: a {art.manifest.kind} artifact; expected a policy")
-    body = {k: v for k, v in art.manifest.config.items() if k != "seed"}
-    config = TrainStageConfig.model_validate(body)
+    config = settings_of(art)
     with contextlib.redirect_stdout(io.StringIO()):
         runner = make_runner(env, config.ppo, None, "cpu")
     state = load_checkpoint(art.file("model.pt"), "cpu", f"{art.ref}: model.pt")

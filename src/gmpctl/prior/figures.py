@@ -14,8 +14,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from gmpctl.core.features import MIN_STD, FeatureLayout, features_to_motion
 from gmpctl.core.motion import Motion
-from gmpctl.prior.generate import generate
 from gmpctl.prior.model import MotionCVAE
+from gmpctl.prior.sampling import generate
 
 FloatArray = npt.NDArray[np.float64]
 

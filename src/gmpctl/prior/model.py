@@ -11,6 +11,8 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field
 from torch import nn
 
+from gmpctl.core.nn import mlp
+
 
 class ModelConfig(BaseModel):
     """Sizes of the CVAE (the paper's: latent 32, hidden [256, 256], ELU)."""
@@ -21,17 +23,6 @@ class ModelConfig(BaseModel):
     hidden: tuple[int, ...] = Field(
         default=(256, 256), min_length=1, description="Hidden layer sizes of both MLPs (ELU)."
     )
-
-
-def mlp(inputs: int, hidden: tuple[int, ...], outputs: int) -> nn.Sequential:
-    """Linear layers of ``hidden`` sizes with ELU between them, then a linear output."""
-    layers: list[nn.Module] = []
-    size = inputs
-    for width in hidden:
-        layers += [nn.Linear(size, width), nn.ELU()]
-        size = width
-    layers.append(nn.Linear(size, outputs))
-    return nn.Sequential(*layers)
 
 
 class MotionCVAE(nn.Module):
