@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from gmpctl.core.paths import DEFAULT_STORE, STORE_ENV
+from gmpctl.core.robot_profile import DEFAULT_PROFILE as _DEFAULT_PROFILE
 
 StoreOpt = Annotated[
     Path,
@@ -45,6 +46,9 @@ def set_torch_threads(threads: int) -> None:
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     torch.set_num_threads(threads or max(1, cores or 1))
 
+
+DEFAULT_PROFILE = _DEFAULT_PROFILE
+"""The robot of a call that names none (the one default; stages take theirs from lineage)."""
 
 ProfileOpt = Annotated[
     str, typer.Option("--profile", help="Robot profile name (see `gmpctl profiles ls`) or file.")

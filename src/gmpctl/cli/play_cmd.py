@@ -99,6 +99,7 @@ def play(
     the robot, closing the window ends it. It excludes --video, --mcap, --schedule and
     --seconds.
     """
+    from gmpctl.core.motion import META_PROFILE
     from gmpctl.core.motion_artifact import load_motions
     from gmpctl.core.motionlog import write_motion
     from gmpctl.core.robot_profile import load_robot_profile
@@ -191,7 +192,10 @@ def play(
     if video is not None:
         from gmpctl.play import write_video
 
-        profile = load_robot_profile(motion.metadata.get("profile", "unitree_g1"))
+        robot = motion.metadata.get(META_PROFILE)
+        if not robot:
+            raise InputError(f"{art.ref} {name}: the motion names no robot profile to render")
+        profile = load_robot_profile(robot)
         out.note(f"rendering {motion.n_frames} frames of {name} to {video}")
         result["video_frames"] = write_video(
             motion, profile, video, width=width, height=height, markers=markers, fps=video_fps

@@ -9,7 +9,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from gmpctl.cli.options import JsonOpt, ProfileOpt
+from gmpctl.cli.options import DEFAULT_PROFILE, JsonOpt, ProfileOpt
 from gmpctl.cli.output import Output
 from gmpctl.core.paths import profiles_dir
 
@@ -65,7 +65,7 @@ def show(
 def check(
     skeleton: Annotated[str, typer.Argument(help="Skeleton profile name or file.")],
     bvh: Annotated[Path, typer.Option("--bvh", help="A BVH file of that skeleton.")],
-    profile: ProfileOpt = "unitree_g1",
+    profile: ProfileOpt = DEFAULT_PROFILE,
     image: Annotated[
         Path | None,
         typer.Option("--image", help="Write a PNG of the rest pose beside the robot's."),

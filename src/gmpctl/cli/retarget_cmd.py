@@ -12,6 +12,7 @@ from rich.table import Table
 
 from gmpctl.cli.config_file import resolve_config
 from gmpctl.cli.options import (
+    DEFAULT_PROFILE,
     DEFAULT_STORE_PATH,
     DeviceOpt,
     ForceOpt,
@@ -60,7 +61,7 @@ def _overrides(alpha: float | None, beta: float | None, gamma: float | None) -> 
 
 def retarget(
     inputs: Annotated[list[str], typer.Argument(help="BVH files or glob patterns.")],
-    profile: ProfileOpt = "unitree_g1",
+    profile: ProfileOpt = DEFAULT_PROFILE,
     skeleton: Annotated[
         str | None,
         typer.Option("--skeleton", help="Skeleton profile name or file (default: detect)."),

@@ -59,8 +59,10 @@ def commanded_motions(
 
 def command_motion(store: ArtifactStore, art: Artifact, options: EvalOptions) -> EvaluableMotion:
     """The evaluable hook of kind ``command``."""
-    from gmpctl.core.conventions import DEFAULT_FPS as model_fps
+    from gmpctl.command.stage import command_layout
     from gmpctl.metrics.suite import paper_commands
+
+    model_fps = command_layout(store, art).fps
 
     names: list[str] = []
     motions: list[Motion] = []

@@ -29,6 +29,7 @@ from gmpctl.command.ppo import PPOConfig, train_ppo
 from gmpctl.core.checkpoint import load_checkpoint
 from gmpctl.core.commands import CommandConfig
 from gmpctl.core.errors import InputError
+from gmpctl.core.features import FeatureLayout
 from gmpctl.core.motion import Motion
 from gmpctl.core.runs import copy_tensorboard, open_run_dir
 from gmpctl.core.store import Artifact, ArtifactStore
@@ -281,10 +282,26 @@ def training_profile(store: ArtifactStore, ref: str | None) -> str:
     return _layout_profile(input_prior(store, ref))
 
 
-def _layout_profile(prior: Artifact) -> str:
-    from gmpctl.core.features import FeatureLayout
-
-    layout = FeatureLayout.from_dict(
+def prior_layout(prior: Artifact) -> FeatureLayout:
+    """The feature layout of a prior artifact (its robot's joints, keypoints and rate)."""
+    return FeatureLayout.from_dict(
         json.loads(prior.file("layout.json").read_text(encoding="utf-8"))
     )
-    return layout.profile or "unitree_g1"
+
+
+def command_layout(store: ArtifactStore, art: Artifact) -> FeatureLayout:
+    """The feature layout of a command artifact's prior: the motion it generates."""
+    ref = art.manifest.inputs[0]
+    prior = store.by_id(ref.id)
+    if prior is None:
+        raise InputError(
+            f"{art.ref}: its prior {ref.kind}:{ref.name}@v{ref.version} is not in the store"
+        )
+    return prior_layout(prior)
+
+
+def _layout_profile(prior: Artifact) -> str:
+    layout = prior_layout(prior)
+    if not layout.profile:
+        raise InputError(f"{prior.ref}: its feature layout names no robot profile")
+    return layout.profile

@@ -520,6 +520,10 @@ class RobotProfile(_Strict):
         return {"source": str(self._source) if self._source else None, **self.canonical_dict()}
 
 
+#: The robot of a command-line call that names none (``--profile``'s default). Stages never
+#: assume it: each takes its robot from its input's lineage.
+DEFAULT_PROFILE = "unitree_g1"
+
 #: Profile sections only the locomotion task reads: PD control, command ranges, rewards,
 #: terminating contacts. They are left out of the retarget stage's profile hash and are in
 #: the train stage's.

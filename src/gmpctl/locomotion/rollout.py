@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from gmpctl.core.errors import InputError
-from gmpctl.core.motion import Motion
+from gmpctl.core.motion import META_PROFILE, Motion
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.config import Randomization, TaskConfig
 
@@ -161,7 +161,7 @@ def _recordings(
             keypoint_pos=arr["key"][i, s].astype(np.float64),
             foot_contact=arr["contact"][i, s].astype(bool),
             command=arr["cmd"][i, s].astype(np.float64),
-            metadata={"profile": env.profile.name, "source": f"rollout of {art.ref}"},
+            metadata={META_PROFILE: env.profile.name, "source": f"rollout of {art.ref}"},
         )
         out.append(
             Recording(

@@ -23,6 +23,7 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field
 
 from gmpctl.core.errors import InputError
+from gmpctl.core.robot_profile import DEFAULT_PROFILE
 from gmpctl.core.runs import copy_tensorboard, open_run_dir
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.config import TaskConfig
@@ -38,7 +39,7 @@ class TrainStageConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    profile: str = Field(default="unitree_g1", description="Robot profile.")
+    profile: str = Field(default=DEFAULT_PROFILE, description="Robot profile.")
     task: TaskConfig = Field(default_factory=TaskConfig, description="The environment.")
     ppo: PPOSettings = Field(default_factory=PPOSettings, description="PPO settings.")
     threads: int = Field(default=0, ge=0, description="Physics threads (0: every core).")

@@ -103,7 +103,9 @@ def _limits(layout: FeatureLayout) -> tuple[FloatArray, FloatArray]:
     from gmpctl.core.robot_model import joint_limits
     from gmpctl.core.robot_profile import load_robot_profile
 
-    return joint_limits(load_robot_profile(layout.profile or "unitree_g1"))
+    if not layout.profile:
+        raise InputError("the motion's feature layout names no robot profile")
+    return joint_limits(load_robot_profile(layout.profile))
 
 
 def generation_figures(

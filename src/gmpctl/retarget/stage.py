@@ -23,9 +23,9 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from gmpctl.core.errors import InputError
 from gmpctl.core.hashing import canonical_json, sha256_file, sha256_text
-from gmpctl.core.motion import Motion, finite_difference_velocities
+from gmpctl.core.motion import META_PROFILE, Motion, finite_difference_velocities
 from gmpctl.core.motion_artifact import clip_path
-from gmpctl.core.robot_profile import RobotProfile, load_robot_profile
+from gmpctl.core.robot_profile import DEFAULT_PROFILE, RobotProfile, load_robot_profile
 from gmpctl.core.skeleton_profile import SkeletonProfile
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.retarget.config import SolverConfig
@@ -45,7 +45,7 @@ class RetargetConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    profile: str = Field(default="unitree_g1", description="Robot profile name or file.")
+    profile: str = Field(default=DEFAULT_PROFILE, description="Robot profile name or file.")
     skeleton: str | None = Field(
         default=None, description="Skeleton profile name or file; None detects it per file."
     )
@@ -105,7 +105,7 @@ def _motion(
         keypoint_pos=traj.keypoint_pos,
         foot_contact=human.contacts,
         metadata={
-            "profile": profile.name,
+            META_PROFILE: profile.name,
             "source": source,
             "skeleton": human.skeleton,
             "clip": human.name,
