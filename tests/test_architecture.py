@@ -22,7 +22,7 @@ ALLOWED: dict[str, set[str]] = {
     "command": {"core", "metrics", "prior"},
     "locomotion": {"core", "metrics", "prior", "command"},
     "evaluate": {"core", "metrics"},
-    "play": {"core", "metrics", "locomotion"},
+    "play": {"core", "metrics", "prior", "command", "locomotion"},
     "cli": {"core", "metrics", "retarget", "prior", "command", "locomotion", "evaluate", "play"},
 }
 #: Packages whose modules others may import directly (the foundations); every other

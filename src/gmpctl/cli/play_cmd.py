@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -100,10 +100,10 @@ def play(
     --seconds.
     """
     from gmpctl.core.motion import META_PROFILE
-    from gmpctl.core.motion_artifact import load_motions
     from gmpctl.core.motionlog import write_motion
     from gmpctl.core.robot_profile import load_robot_profile
     from gmpctl.core.store import ArtifactStore
+    from gmpctl.play import PlayRequest, check_request, played
 
     out = Output(as_json)
     check_device_spec(device)
@@ -113,59 +113,24 @@ def play(
     if viewer:
         _view(out, ArtifactStore(store), art, command, seed, video, mcap, schedule, seconds)
         return
-    if (command or schedule) and art.manifest.kind not in ("command", "policy"):
-        raise InputError(
-            f"{art.ref}: --command/--schedule need a command or policy artifact; this is a "
-            f"{art.manifest.kind} artifact"
-        )
-    if command and schedule:
-        raise InputError("gmpctl play: give --command or --schedule, not both")
+    from gmpctl.core.device import resolve_device
+
+    request = PlayRequest(clip, command, schedule, seconds, frames, seed, resolve_device(device))
+    check_request(art, request, plot=plot is not None)
     if video is None and mcap is None and plot is None:
         raise InputError(
             "gmpctl play: nothing to write; give --video FILE.mp4, --mcap FILE "
             "and/or --plot FILE.png"
         )
-    if plot is not None:
-        if art.manifest.kind not in ("policy", "rollout"):
-            raise InputError(
-                f"--plot: needs a policy or rollout artifact; {art.ref} is a {art.manifest.kind}"
-            )
-        if plot.suffix.lower() != ".png":
-            raise InputError(f"--plot {plot}: expected a .png file name")
-    from gmpctl.core.motion_artifact import clip_files
-
-    markers = None
-    if art.manifest.kind == "policy":
-        from gmpctl.locomotion import record_rollout, reference_markers
-
-        cmd = _command_frames(command, schedule, seconds)
-        rollout, rec = record_rollout(ArtifactStore(store), art, cmd, seed=seed)
-        name, motion, markers, seconds = "rollout", rec.motion, reference_markers(rec), None
-        out.note(f"rollout artifact {rollout.ref} ({'fell' if rec.fell else 'stayed up'})")
-    elif art.manifest.kind == "command":
-        from gmpctl.core.device import resolve_device
-
-        name = "commanded"
-        motion = _commanded(
-            ArtifactStore(store), art, command, schedule, seconds, seed, resolve_device(device)
+    if plot is not None and plot.suffix.lower() != ".png":
+        raise InputError(f"--plot {plot}: expected a .png file name")
+    result_of = played(ArtifactStore(store), art, request)
+    name, motion = result_of.name, result_of.motion
+    if "rollout" in result_of.extras:
+        out.note(
+            f"rollout artifact {result_of.extras['rollout']} "
+            f"({'fell' if result_of.extras['fell'] else 'stayed up'})"
         )
-        seconds = None
-    elif art.manifest.kind == "prior":
-        from gmpctl.core.device import resolve_device
-        from gmpctl.prior import generate_motions
-
-        name = "sample0"
-        gen = generate_motions(art, n=1, frames=frames, seed=seed, device=resolve_device(device))
-        if not gen:
-            raise InputError(f"{art.ref}: the generated motion is not finite (seed {seed})")
-        motion = gen[0]
-    else:
-        names = list(clip_files(art))
-        first = "rollout" if "rollout" in names else (names[0] if names else "")
-        name = clip or first  # a rollout artifact: the robot, not the reference it was shown
-        motion = load_motions(art, [name])[name]
-    if seconds is not None:
-        motion = motion.slice(0, max(1, round(seconds * motion.fps)))
     result: dict[str, object] = {
         "ok": True,
         "ref": art.ref,
@@ -174,18 +139,16 @@ def play(
     }
     if motion.command is not None and art.manifest.kind in ("command", "policy"):
         result["achieved_velocity"] = _achieved(motion)
-    if art.manifest.kind == "policy":
-        result["rollout"] = rollout.ref
-        result["fell"] = rec.fell
+    result.update(result_of.extras)
     if plot is not None:
-        from gmpctl.locomotion import plot_tracking, read_extras
+        from gmpctl.play import plot_tracking
 
-        if motion.command is None:
+        if motion.command is None or result_of.foot_force is None:
             raise InputError(f"--plot: clip {name!r} of {art.ref} has no command to plot against")
-        force = rec.foot_force if art.manifest.kind == "policy" else read_extras(art, name)
-        force = force[: motion.n_frames]
         result["plot"] = str(plot)
-        result["tracking"] = plot_tracking(motion, force, plot, title=f"{art.ref} {name}")
+        result["tracking"] = plot_tracking(
+            motion, result_of.foot_force, plot, title=f"{art.ref} {name}"
+        )
     if mcap is not None:
         write_motion(mcap, motion)
         result["mcap"] = str(mcap)
@@ -195,10 +158,15 @@ def play(
         robot = motion.metadata.get(META_PROFILE)
         if not robot:
             raise InputError(f"{art.ref} {name}: the motion names no robot profile to render")
-        profile = load_robot_profile(robot)
         out.note(f"rendering {motion.n_frames} frames of {name} to {video}")
         result["video_frames"] = write_video(
-            motion, profile, video, width=width, height=height, markers=markers, fps=video_fps
+            motion,
+            load_robot_profile(robot),
+            video,
+            width=width,
+            height=height,
+            markers=result_of.markers,
+            fps=video_fps,
         )
         result["video"] = str(video)
     out.result(
@@ -242,7 +210,7 @@ def _view(
             "drop them or drop --viewer"
         )
     from gmpctl.core.commands import parse_command
-    from gmpctl.locomotion import check_display, run_viewer
+    from gmpctl.play import check_display, run_viewer
 
     initial = parse_command(command) if command else (0.0, 0.0, 0.0)
     check_display()  # before loading anything
@@ -252,40 +220,6 @@ def _view(
         {"ok": True, "ref": art.ref, "viewer": True, **summary},
         lambda con: con.print(f"{art.ref}: {summary['seconds']} s live, {summary['falls']} falls"),
     )
-
-
-def _commanded(
-    store: ArtifactStore,
-    art: Artifact,
-    command: str | None,
-    schedule: str | None,
-    seconds: float | None,
-    seed: int,
-    device: str,
-) -> Motion:
-    """The reference motion a command artifact generates for --command or --schedule."""
-    from gmpctl.command import commanded_motions
-
-    cmd = _command_frames(command, schedule, seconds)
-    motions = commanded_motions(store, art, cmd, n=1, seed=seed, device=device)
-    if not motions:
-        raise InputError(f"the generated motion is not finite (seed {seed})")
-    return motions[0]
-
-
-def _command_frames(command: str | None, schedule: str | None, seconds: float | None) -> Any:
-    """``(T, 3)`` commands at 50 fps of --command (held) or --schedule."""
-    from gmpctl.core.commands import parse_command, parse_schedule, schedule_frames
-    from gmpctl.core.conventions import DEFAULT_FPS as fps
-
-    items = parse_schedule(schedule) if schedule else [(0.0, parse_command(command or "1.0"))]
-    total = seconds if seconds is not None else max(12.0, items[-1][0] + 4.0)
-    if total <= items[-1][0]:
-        raise InputError(
-            f"--seconds {total:g}: the schedule's last command starts at {items[-1][0]:g} s; "
-            "expected a longer duration"
-        )
-    return schedule_frames(items, max(2, round(total * fps)), fps).double().numpy()
 
 
 def _achieved(motion: Motion) -> dict[str, float]:

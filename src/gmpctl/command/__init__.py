@@ -4,7 +4,7 @@ velocity commands.
 Public face (what other packages may import from it; loaded on first use,
 :mod:`gmpctl.core.face`): ``CommandEncoder``, ``follow``, ``commanded_motions``,
 ``command_profile``, ``load_command``, ``preset_config``, ``run_fit_command``,
-``training_profile``.
+``training_profile``, ``command_layout``.
 """
 
 from __future__ import annotations
@@ -22,9 +22,11 @@ _FACE = {
     "preset_config": "stage",
     "run_fit_command": "stage",
     "training_profile": "stage",
+    "command_layout": "stage",
 }
 __all__ = [
     "CommandEncoder",
+    "command_layout",
     "command_profile",
     "commanded_motions",
     "follow",
@@ -39,6 +41,7 @@ if TYPE_CHECKING:
     from gmpctl.command.encoder import CommandEncoder, follow
     from gmpctl.command.evaluable import commanded_motions
     from gmpctl.command.stage import (
+        command_layout,
         command_profile,
         load_command,
         preset_config,

@@ -505,9 +505,8 @@ class RobotProfile(_Strict):
         return self.model_dump(mode="json")
 
     def motion_dict(self) -> dict[str, Any]:
-        """The task dict without :data:`TASK_SECTIONS`: what decides a retargeted
-        motion (tuning a reward must not make the motion, and so every prior and command
-        encoder fitted on it, a new artifact)."""
+        """The task dict without :data:`TASK_SECTIONS`: what decides a retargeted motion
+        (a reward edit keeps the motion, and the priors fitted on it)."""
         return {k: v for k, v in self.task_dict().items() if k not in TASK_SECTIONS}
 
     def task_dict(self) -> dict[str, Any]:
@@ -520,13 +519,10 @@ class RobotProfile(_Strict):
         return {"source": str(self._source) if self._source else None, **self.canonical_dict()}
 
 
-#: The robot of a command-line call that names none (``--profile``'s default). Stages never
-#: assume it: each takes its robot from its input's lineage.
+#: ``--profile``'s default; stages never assume it (each takes its robot from its lineage).
 DEFAULT_PROFILE = "unitree_g1"
 
-#: Profile sections only the locomotion task reads: PD control, command ranges, rewards,
-#: terminating contacts. They are left out of the retarget stage's profile hash and are in
-#: the train stage's.
+#: Sections only the locomotion task reads (out of the retarget stage's profile hash).
 TASK_SECTIONS = frozenset({"control", "commands", "rewards", "contacts"})
 
 

@@ -3,8 +3,8 @@ rollouts.
 
 Public face (what other packages may import from it; loaded on first use,
 :mod:`gmpctl.core.face`): ``Randomization``, ``TaskConfig``, ``read_extras``,
-``record_rollout``, ``reference_markers``, ``roll_out``, ``TrainStageConfig``,
-``run_train``, ``PPOSettings``, ``plot_tracking``, ``check_display``, ``run_viewer``.
+``record_rollout``, ``reference_markers``, ``roll_out``, ``eval_env``, ``load_policy``,
+``TrainStageConfig``, ``run_train``, ``PPOSettings``, ``settings_of``.
 """
 
 from __future__ import annotations
@@ -20,33 +20,37 @@ _FACE = {
     "record_rollout": "rollout",
     "reference_markers": "rollout",
     "roll_out": "rollout",
+    "eval_env": "rollout",
+    "load_policy": "stage",
     "TrainStageConfig": "stage",
     "run_train": "stage",
     "PPOSettings": "train",
-    "plot_tracking": "tracking_plot",
-    "check_display": "viewer",
-    "run_viewer": "viewer",
+    "settings_of": "stage",
 }
 __all__ = [
     "PPOSettings",
     "Randomization",
     "TaskConfig",
     "TrainStageConfig",
-    "check_display",
-    "plot_tracking",
+    "eval_env",
+    "load_policy",
     "read_extras",
     "record_rollout",
     "reference_markers",
     "roll_out",
     "run_train",
-    "run_viewer",
+    "settings_of",
 ]
 __getattr__ = face(__name__, _FACE)
 
 if TYPE_CHECKING:
     from gmpctl.locomotion.config import Randomization, TaskConfig
-    from gmpctl.locomotion.rollout import read_extras, record_rollout, reference_markers, roll_out
-    from gmpctl.locomotion.stage import TrainStageConfig, run_train
-    from gmpctl.locomotion.tracking_plot import plot_tracking
+    from gmpctl.locomotion.rollout import (
+        eval_env,
+        read_extras,
+        record_rollout,
+        reference_markers,
+        roll_out,
+    )
+    from gmpctl.locomotion.stage import TrainStageConfig, load_policy, run_train, settings_of
     from gmpctl.locomotion.train import PPOSettings
-    from gmpctl.locomotion.viewer import check_display, run_viewer

@@ -17,7 +17,7 @@ from gmpctl.core.commands import CommandConfig
 from gmpctl.core.errors import InputError
 from gmpctl.core.robot_profile import load_robot_profile
 from gmpctl.core.store import Artifact, ArtifactStore
-from gmpctl.locomotion import viewer as v
+from gmpctl.play import viewer as v
 from helpers import gmpctl, one_json
 
 TINY = ("--max-iterations", "2", "--num-envs", "8", "--threads", "1")

@@ -126,8 +126,7 @@ class ViewerSession:
     ) -> None:
         import mujoco
 
-        from gmpctl.locomotion.rollout import eval_env
-        from gmpctl.locomotion.stage import load_policy
+        from gmpctl.locomotion import eval_env, load_policy
 
         self._mujoco = mujoco
         self.env = eval_env(store, art, 1, seed=seed)

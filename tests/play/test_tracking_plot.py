@@ -9,7 +9,7 @@ import pytest
 
 from gmpctl.core.heading import quat_rotate, yaw_quat
 from gmpctl.core.motion import Motion
-from gmpctl.locomotion.tracking_plot import forward_velocity, moving_average, plot_tracking
+from gmpctl.play.tracking_plot import forward_velocity, moving_average, plot_tracking
 
 
 def turning_walk(vx: np.ndarray) -> Motion:
