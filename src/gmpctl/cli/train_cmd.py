@@ -89,6 +89,14 @@ def train(
             "--reanchor-every", min=0.02, help="interval anchor: seconds between anchors."
         ),
     ] = 0.5,
+    reanchor_error: Annotated[
+        float,
+        typer.Option(
+            "--reanchor-error",
+            min=0.1,
+            help="drift/interval anchor: joint distance (rad, L2) that re-anchors the reference.",
+        ),
+    ] = 2.0,
     curriculum_vx_start: Annotated[
         float,
         typer.Option(
@@ -198,6 +206,7 @@ def train(
         command_curriculum=not no_curriculum,
         anchor=anchor,  # type: ignore[arg-type]
         reanchor_every_s=reanchor_every,
+        reanchor_error=reanchor_error,
         curriculum_vx_start=curriculum_vx_start,
         commands=CommandConfig.from_profile(robot),
         randomization=Randomization.off() if no_randomization else Randomization(),
