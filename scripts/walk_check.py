@@ -62,8 +62,8 @@ def check(store: ArtifactStore, ref: str, robust: int, seed: int = 0) -> dict:
     layout = FeatureLayout.of(m)
     feats = motion_to_features(m)
     s = layout.slices
-    vx = feats[:, s["v_base"].start]
-    wz = feats[:, s["w_base"].start + 2]
+    vx_i, _, yaw_i = layout.command_index
+    vx, wz = feats[:, vx_i], feats[:, yaw_i]
     n = m.n_frames
     starts = [round(t * fps) for t, _ in items] + [frames]
     segments = []
@@ -80,7 +80,7 @@ def check(store: ArtifactStore, ref: str, robust: int, seed: int = 0) -> dict:
         }
         if r.reference is not None:  # what the GMP reference did, and how far the robot was
             ref = r.reference[lo:hi]
-            seg["reference_vx_mean"] = round(float(ref[:, s["v_base"].start].mean()), 3)
+            seg["reference_vx_mean"] = round(float(ref[:, vx_i].mean()), 3)
             gap = np.linalg.norm(m.joint_pos[lo:hi] - ref[:, s["q"]], axis=1)
             seg["joint_distance_to_reference_rad"] = round(float(gap.mean()), 3)
         segments.append(seg)

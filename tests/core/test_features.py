@@ -149,3 +149,14 @@ def test_normalisation_round_trip_and_floor() -> None:
     np.testing.assert_allclose(norm.denormalise(z), frames, atol=1e-12)
     with pytest.raises(InputError):
         Normalisation.fit(frames[:1])
+
+
+def test_command_index_reads_the_heading_frame_velocity_and_yaw_rate() -> None:
+    motion = synthetic()
+    layout = FeatureLayout.of(motion)
+    assert [layout.names[i] for i in layout.command_index] == ["v_base.x", "v_base.y", "w_base.z"]
+    vel = motion_to_features(motion)[:, layout.command_index]
+    heading = yaw_from_quat(motion.base_quat)
+    forward = np.stack((np.cos(heading), np.sin(heading)), 1)
+    np.testing.assert_allclose(vel[:, 0], (motion.base_lin_vel[:, :2] * forward).sum(1), atol=1e-9)
+    np.testing.assert_allclose(vel[:, 2], motion.base_ang_vel[:, 2], atol=1e-9)

@@ -228,12 +228,12 @@ def _achieved(motion: Motion) -> dict[str, float]:
 
     layout = FeatureLayout.of(motion)
     feats = motion_to_features(motion)
-    s = layout.slices
+    vx, _, yaw = layout.command_index
     cmd = motion.command
     assert cmd is not None
     return {
         "command_vx_mean": float(cmd[:, 0].mean()),
-        "vx_mean": float(feats[:, s["v_base"].start].mean()),
+        "vx_mean": float(feats[:, vx].mean()),
         "command_yaw_mean": float(cmd[:, 2].mean()),
-        "yaw_rate_mean": float(feats[:, s["w_base"].start + 2].mean()),
+        "yaw_rate_mean": float(feats[:, yaw].mean()),
     }

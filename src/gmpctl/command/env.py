@@ -71,12 +71,8 @@ class VelocityIndex:
     def of(cls, layout: FeatureLayout) -> VelocityIndex:
         """Indices in ``layout``; the guarded block is height, roll and pitch."""
         s = layout.slices
-        return cls(
-            s["v_base"].start,
-            s["v_base"].start + 1,
-            s["w_base"].start + 2,
-            slice(s["height"].start, s["roll_pitch"].stop),
-        )
+        vx, vy, yaw = layout.command_index
+        return cls(vx, vy, yaw, slice(s["height"].start, s["roll_pitch"].stop))
 
     def velocity(self, raw: torch.Tensor) -> torch.Tensor:
         """``(..., 3)`` (vx, vy, yaw rate) of raw frames ``(..., D)``."""

@@ -100,6 +100,13 @@ class FeatureLayout:
         return out
 
     @property
+    def command_index(self) -> list[int]:
+        """Feature indices of the commanded quantities, in command order (vx, vy, yaw rate:
+        the base's heading-frame velocity and yaw rate; :mod:`gmpctl.core.commands`)."""
+        s = self.slices
+        return [s["v_base"].start, s["v_base"].start + 1, s["w_base"].start + 2]
+
+    @property
     def dim(self) -> int:
         """Length ``D`` of a feature vector."""
         return sum(size for _, size, _ in self.blocks)

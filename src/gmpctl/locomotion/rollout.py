@@ -181,7 +181,7 @@ def summary(recordings: list[Recording]) -> dict[str, Any]:
     if not recordings:
         return {"rollouts": 0}
     layout = FeatureLayout.of(recordings[0].motion)
-    vx = layout.slices["v_base"].start
+    vx = layout.command_index[0]
     speeds = [float(motion_to_features(r.motion)[:, vx].mean()) for r in recordings]
     cmds = [
         float(r.motion.command[:, 0].mean()) for r in recordings if r.motion.command is not None

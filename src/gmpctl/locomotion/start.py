@@ -94,8 +94,7 @@ def start_states(
             continue
         layout = FeatureLayout.of(m)
         feats = motion_to_features(m)
-        s = layout.slices
-        vel = np.concatenate((feats[:, s["v_base"]][:, :2], feats[:, s["w_base"]][:, 2:3]), axis=1)
+        vel = feats[:, layout.command_index]
         half = max(1, round(COMMAND_WINDOW_S * m.fps))
         kernel = np.ones(2 * half + 1) / (2 * half + 1)
         padded = np.pad(vel, ((half, half), (0, 0)), mode="edge")

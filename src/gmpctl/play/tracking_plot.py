@@ -19,7 +19,7 @@ def forward_velocity(motion: Motion) -> np.ndarray:
     from gmpctl.core.features import FeatureLayout, motion_to_features
 
     layout = FeatureLayout.of(motion)
-    return np.asarray(motion_to_features(motion)[:, layout.slices["v_base"].start])
+    return np.asarray(motion_to_features(motion)[:, layout.command_index[0]])
 
 
 def moving_average(x: np.ndarray, n: int) -> np.ndarray:
