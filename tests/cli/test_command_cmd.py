@@ -132,3 +132,24 @@ def test_eval_runs_the_paper_protocol_on_generated_motion(store: Path, command_r
     metrics = body["figures"]
     assert metrics["JFID"] > 0 and metrics["KFID"] > 0
     assert metrics["MELV"] is not None
+
+
+def test_config_file_sits_between_the_preset_and_the_flags(store: Path, tmp_path: Path) -> None:
+    from gmpctl.core.store import ArtifactStore
+
+    cfg = tmp_path / "command.toml"
+    cfg.write_text(
+        "[backprop]\niterations = 50\nnum_envs = 16\nhorizon = 8\n\n"
+        "[tracking]\nrollouts = 2\nseconds = 2.0\nsettle_s = 0.5\n"
+    )
+    args = ("fit-command", "--config", str(cfg), "--iterations", "2", "--json")
+    res = gmpctl(*args, store=store)
+    assert res.returncode == 0, res.stderr
+    body = one_json(res.stdout)
+    assert body["iterations"] == 2  # the flag over the file
+    recorded = ArtifactStore(store).resolve(body["ref"]).manifest.config
+    assert recorded["backprop"]["num_envs"] == 16 and recorded["tracking"]["rollouts"] == 2
+    assert recorded["reward"]["w_lin"] == 1.0  # the preset where the file says nothing
+    cfg.write_text("[reward]\nw_lin = -1e999\n")
+    bad = gmpctl("fit-command", "--config", str(cfg), "--json", store=store)
+    assert bad.returncode == 2 and "reward.w_lin" in one_json(bad.stdout)["error"]

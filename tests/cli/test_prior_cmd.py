@@ -63,3 +63,21 @@ def test_eval_scores_generated_motion(store: Path, prior_ref: str) -> None:
     body = one_json(res.stdout)
     assert body["figures"]["JFID"] > 0
     assert body["reference"].startswith("motion:unitree_g1")
+
+
+def test_config_file_sits_between_the_preset_and_the_flags(store: Path, tmp_path: Path) -> None:
+    from gmpctl.core.store import ArtifactStore
+
+    cfg = tmp_path / "prior.toml"
+    cfg.write_text(
+        "[train]\nepochs = 5\nbatch_size = 64\n\n[figures]\nrollouts = 4\nframes = 120\n"
+    )
+    res = gmpctl("fit-prior", "--config", str(cfg), "--epochs", "1", "--json", store=store)
+    assert res.returncode == 0, res.stderr
+    body = one_json(res.stdout)
+    assert body["epochs"] == 1 and body["generation"]["rollouts"] == 4  # flag > file > preset
+    recorded = ArtifactStore(store).resolve(body["ref"]).manifest.config
+    assert recorded["train"]["batch_size"] == 64 and recorded["train"]["lr_start"] == 1e-3
+    cfg.write_text("[train]\nepoch = 5\n")
+    bad = gmpctl("fit-prior", "--config", str(cfg), "--json", store=store)
+    assert bad.returncode == 2 and "train.epoch" in one_json(bad.stdout)["error"]

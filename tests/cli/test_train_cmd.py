@@ -139,3 +139,29 @@ def test_play_plots_velocity_tracking_of_a_policy_and_its_rollout(
         "play", "motion:unitree_g1", "--plot", str(tmp_path / "m.png"), "--json", store=store
     )
     assert res.returncode == 2 and "--plot" in one_json(res.stdout)["error"]
+
+
+def test_config_file_sits_between_the_defaults_and_the_flags(store: Path, tmp_path: Path) -> None:
+    cfg = tmp_path / "train.toml"
+    cfg.write_text(
+        "threads = 1\n\n[task]\nreanchor_error = 2.5\n\n[ppo]\nnum_envs = 16\nepochs = 2\n"
+    )
+    res = gmpctl(
+        "train",
+        "--config",
+        str(cfg),
+        "--max-iterations",
+        "1",
+        "--num-envs",
+        "8",
+        "--json",
+        store=store,
+    )
+    assert res.returncode == 0, res.stderr
+    recorded = ArtifactStore(store).resolve(one_json(res.stdout)["ref"]).manifest.config
+    assert recorded["ppo"]["num_envs"] == 8 and recorded["ppo"]["epochs"] == 2  # flag > file
+    assert recorded["task"]["reanchor_error"] == 2.5 and recorded["threads"] == 1
+    assert recorded["task"]["anchor"] == "drift"  # the command's default where neither says
+    cfg.write_text("[ppo]\nnum_envz = 16\n")
+    bad = gmpctl("train", "--config", str(cfg), "--json", store=store)
+    assert bad.returncode == 2 and "ppo.num_envz" in one_json(bad.stdout)["error"]

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
+from gmpctl.cli.config_file import resolve_config
 from gmpctl.cli.options import (
     DEFAULT_STORE_PATH,
     DeviceOpt,
@@ -76,6 +78,14 @@ def fit_command(
     name: Annotated[
         str | None, typer.Option("--name", help="Artifact name (default: the prior's name).")
     ] = None,
+    config_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--config",
+            help="TOML file with FitCommandConfig's tables (\\[reward], \\[backprop], \\[ppo], "
+            "\\[tracking], ...); on top of the preset, under the flags given.",
+        ),
+    ] = None,
     store: StoreOpt = DEFAULT_STORE_PATH,
     device: DeviceOpt = "cpu",
     seed: SeedOpt = 0,
@@ -92,7 +102,7 @@ def fit_command(
     against the unconditioned prior). Writes a command artifact with a tracking plot;
     checkpoints and TensorBoard logs go to <store>/runs/fit-command/.
     """
-    from gmpctl.command import preset_config, run_fit_command, training_profile
+    from gmpctl.command import FitCommandConfig, preset_config, run_fit_command, training_profile
     from gmpctl.core.device import resolve_device
     from gmpctl.core.store import ArtifactStore
 
@@ -102,8 +112,11 @@ def fit_command(
     if method not in _METHODS:
         raise InputError(f"--method {method!r}: expected one of {', '.join(_METHODS)}")
     arts = ArtifactStore(store)
-    overrides: dict[str, Any] = {method: {"iterations": iterations}} if iterations else {}
-    config = preset_config(preset, method, training_profile(arts, prior), **overrides)  # type: ignore[arg-type]
+    flags: dict[str, Any] = {method: {"iterations": iterations}} if iterations else {}
+    base = preset_config(preset, method, training_profile(arts, prior))  # type: ignore[arg-type]
+    config = resolve_config(
+        FitCommandConfig, config_file, flags, "fit-command", base.model_dump(mode="json")
+    )
     total = (config.ppo if method == "ppo" else config.backprop).iterations
     with progress(out, "fit-command", total, _describe) as on_iteration:
         art, reused = run_fit_command(

@@ -18,6 +18,17 @@ else:  # pragma: no cover
 M = TypeVar("M", bound=BaseModel)
 
 
+def given(ctx: Any, values: dict[str, Any]) -> dict[str, Any]:
+    """The entries of ``values`` (parameter name -> value) the user set on the command line
+    or through the environment, not left at their defaults (``ctx``: the click context)."""
+    typed = ("COMMANDLINE", "ENVIRONMENT")  # by name: typer vendors its own click
+    return {
+        k: v
+        for k, v in values.items()
+        if getattr(ctx.get_parameter_source(k), "name", None) in typed
+    }
+
+
 def read_toml(path: Path) -> dict[str, Any]:
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
@@ -42,10 +53,16 @@ def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
 
 
 def resolve_config(
-    model: type[M], file: Path | None, overrides: dict[str, Any], where: str = "config"
+    model: type[M],
+    file: Path | None,
+    overrides: dict[str, Any],
+    where: str = "config",
+    base: dict[str, Any] | None = None,
 ) -> M:
-    """defaults -> config file -> CLI overrides (nested dicts merge), validated by ``model``."""
-    data: dict[str, Any] = read_toml(file) if file is not None else {}
+    """Every stage's one resolution order, validated by ``model``: the model's defaults ->
+    ``base`` (a preset, or the command's own defaults) -> the ``--config`` file -> the flags
+    the user gave (``overrides``); nested tables merge key by key."""
+    data = _merge(base or {}, read_toml(file) if file is not None else {})
     data = _merge(data, overrides)
     try:
         return model.model_validate(data)

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
+from gmpctl.cli.config_file import resolve_config
 from gmpctl.cli.options import (
     DEFAULT_STORE_PATH,
     DeviceOpt,
@@ -86,6 +88,14 @@ def fit_prior(
     name: Annotated[
         str | None, typer.Option("--name", help="Artifact name (default: the profile name).")
     ] = None,
+    config_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--config",
+            help="TOML file with \\[train] and \\[figures] tables and holdout (fields as in "
+            "FitPriorConfig); on top of the preset, under the flags given.",
+        ),
+    ] = None,
     store: StoreOpt = DEFAULT_STORE_PATH,
     device: DeviceOpt = "cpu",
     seed: SeedOpt = 0,
@@ -107,8 +117,12 @@ def fit_prior(
     out = Output(as_json)
     set_torch_threads(threads)
     check_device_spec(device)
-    train = preset_config(preset, **({"epochs": epochs} if epochs else {}))
-    config = FitPriorConfig(preset=preset, train=train, holdout=tuple(holdout or ()))
+    base = FitPriorConfig(preset=preset, train=preset_config(preset)).model_dump(mode="json")
+    flags: dict[str, Any] = {"train": {"epochs": epochs}} if epochs else {}
+    if holdout:
+        flags["holdout"] = list(holdout)
+    config = resolve_config(FitPriorConfig, config_file, flags, "fit-prior", base)
+    train = config.train
     torch_device = resolve_device(device)
     with progress(out, "fit-prior", train.epochs, _describe, offset=1) as on_epoch:
         art, reused = run_fit_prior(

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
+from gmpctl.cli.config_file import given, resolve_config
 from gmpctl.cli.options import DEFAULT_STORE_PATH, DeviceOpt, ForceOpt, JsonOpt, SeedOpt, StoreOpt
 from gmpctl.cli.output import Output, artifact_result
 from gmpctl.cli.progress import progress
@@ -21,6 +23,7 @@ _ANCHORS = ("drift", "reset", "continuous", "interval")
 
 
 def train(
+    ctx: typer.Context,
     command: Annotated[
         str | None,
         typer.Argument(
@@ -161,6 +164,14 @@ def train(
     name: Annotated[
         str | None, typer.Option("--name", help="Artifact name (default: <profile>-<guidance>).")
     ] = None,
+    config_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--config",
+            help="TOML file with \\[task] and \\[ppo] tables and threads (fields as in "
+            "TaskConfig and PPOSettings); flags given on the command line win.",
+        ),
+    ] = None,
     store: StoreOpt = DEFAULT_STORE_PATH,
     device: DeviceOpt = "cpu",
     seed: SeedOpt = 0,
@@ -189,38 +200,46 @@ def train(
     from gmpctl.core.device import resolve_device
     from gmpctl.core.store import ArtifactStore
     from gmpctl.locomotion import (
-        PPOSettings,
-        Randomization,
-        TaskConfig,
         TrainStageConfig,
         run_train,
     )
 
     robot = command_profile(ArtifactStore(store), command)  # the robot the prior learnt
-    task = TaskConfig(
-        guidance=guidance,  # type: ignore[arg-type]
-        r_dof=not no_r_dof,
-        r_keypos=not no_r_keypos,
-        gait=not no_gait,
-        start_from_motion=start_from_motion,
-        command_curriculum=not no_curriculum,
-        anchor=anchor,  # type: ignore[arg-type]
-        reanchor_every_s=reanchor_every,
-        reanchor_error=reanchor_error,
-        curriculum_vx_start=curriculum_vx_start,
-        commands=CommandConfig.from_profile(robot),
-        randomization=Randomization.off() if no_randomization else Randomization(),
+    flags = {
+        "guidance": guidance,
+        "no_gait": no_gait,
+        "start_from_motion": start_from_motion,
+        "no_curriculum": no_curriculum,
+        "max_iterations": max_iterations,
+        "max_minutes": max_minutes,
+        "num_envs": num_envs,
+        "no_r_dof": no_r_dof,
+        "no_r_keypos": no_r_keypos,
+        "anchor": anchor,
+        "reanchor_every": reanchor_every,
+        "reanchor_error": reanchor_error,
+        "curriculum_vx_start": curriculum_vx_start,
+        "entropy_coef": entropy_coef,
+        "symmetry": symmetry,
+        "mirror_loss": mirror_loss,
+        "init_std": init_std,
+        "no_randomization": no_randomization,
+        "threads": threads,
+    }
+    base = {
+        "profile": robot,
+        **_settings(flags, init_from),
+        "task": {
+            **_settings(flags, init_from)["task"],
+            "commands": CommandConfig.from_profile(robot).model_dump(mode="json"),
+        },
+    }
+    config = resolve_config(
+        TrainStageConfig, config_file, _settings(given(ctx, flags), init_from), "train", base
     )
-    ppo = PPOSettings(
-        num_envs=num_envs,
-        max_iterations=max_iterations,
-        max_minutes=max_minutes,
-        entropy_coef=entropy_coef,
-        symmetry=symmetry,
-        mirror_loss=mirror_loss,
-        **_std_settings(init_std, init_from),
-    )
-    config = TrainStageConfig(profile=robot, task=task, ppo=ppo, threads=threads)
+    if config.task.guidance == "amp" and (config.ppo.symmetry or config.ppo.mirror_loss):
+        raise InputError("--symmetry/--mirror-loss: amp-rsl-rl's runner has no symmetry support")
+    max_iterations = config.ppo.max_iterations
     with progress(out, "train", max_iterations, _describe) as on_chunk:
         art, reused = run_train(
             command,
@@ -263,11 +282,49 @@ def train(
     out.result(payload, human)
 
 
-def _std_settings(init_std: float | None, init_from: str | None) -> dict[str, Any]:
-    """--init-std: a fresh run's initial std, or a warm start's restart std."""
-    if init_std is None:
-        return {}
-    return {"warm_start_std": init_std} if init_from else {"init_std": init_std}
+#: Flags -> (section, field) of TrainStageConfig; a leading "!" inverts a --no-* flag.
+_FIELDS = {
+    "guidance": ("task", "guidance"),
+    "no_gait": ("task", "!gait"),
+    "start_from_motion": ("task", "start_from_motion"),
+    "no_curriculum": ("task", "!command_curriculum"),
+    "no_r_dof": ("task", "!r_dof"),
+    "no_r_keypos": ("task", "!r_keypos"),
+    "anchor": ("task", "anchor"),
+    "reanchor_every": ("task", "reanchor_every_s"),
+    "reanchor_error": ("task", "reanchor_error"),
+    "curriculum_vx_start": ("task", "curriculum_vx_start"),
+    "max_iterations": ("ppo", "max_iterations"),
+    "max_minutes": ("ppo", "max_minutes"),
+    "num_envs": ("ppo", "num_envs"),
+    "entropy_coef": ("ppo", "entropy_coef"),
+    "symmetry": ("ppo", "symmetry"),
+    "mirror_loss": ("ppo", "mirror_loss"),
+}
+
+
+def _settings(flags: dict[str, Any], init_from: str | None) -> dict[str, Any]:
+    """The nested TrainStageConfig entries of ``flags`` (flag name -> value): --init-std is
+    a fresh run's initial std or a warm start's restart std; --no-randomization turns the
+    randomisation off; ``None`` values are left out."""
+    from gmpctl.locomotion import Randomization
+
+    out: dict[str, Any] = {"task": {}, "ppo": {}}
+    for flag, value in flags.items():
+        if flag in _FIELDS and value is not None:
+            section, field = _FIELDS[flag]
+            if field.startswith("!"):
+                out[section][field[1:]] = not value
+            else:
+                out[section][field] = value
+    if flags.get("init_std") is not None:
+        out["ppo"]["warm_start_std" if init_from else "init_std"] = flags["init_std"]
+    if "no_randomization" in flags:
+        off = Randomization.off() if flags["no_randomization"] else Randomization()
+        out["task"]["randomization"] = off.model_dump(mode="json")
+    if "threads" in flags:
+        out["threads"] = flags["threads"]
+    return out
 
 
 def _describe(record: dict[str, float]) -> str:

@@ -4,7 +4,7 @@ velocity commands.
 Public face (what other packages may import from it; loaded on first use,
 :mod:`gmpctl.core.face`): ``CommandEncoder``, ``follow``, ``commanded_motions``,
 ``command_profile``, ``load_command``, ``preset_config``, ``run_fit_command``,
-``training_profile``, ``command_layout``.
+``training_profile``, ``command_layout``, ``FitCommandConfig``.
 """
 
 from __future__ import annotations
@@ -23,9 +23,11 @@ _FACE = {
     "run_fit_command": "stage",
     "training_profile": "stage",
     "command_layout": "stage",
+    "FitCommandConfig": "stage",
 }
 __all__ = [
     "CommandEncoder",
+    "FitCommandConfig",
     "command_layout",
     "command_profile",
     "commanded_motions",
@@ -41,6 +43,7 @@ if TYPE_CHECKING:
     from gmpctl.command.encoder import CommandEncoder, follow
     from gmpctl.command.evaluable import commanded_motions
     from gmpctl.command.stage import (
+        FitCommandConfig,
         command_layout,
         command_profile,
         load_command,
