@@ -73,3 +73,31 @@ class Payload:
 
     def __reduce__(self) -> tuple:  # type: ignore[type-arg]
         return (Path.write_text, (self.marker, "ran"))
+
+
+_CMU_DAZ = Path(__file__).resolve().parents[1] / "profiles" / "skeletons" / "cmu_daz.toml"
+
+
+def edited_skeleton(folder: Path, change: dict[str, str]) -> Path:
+    """The cmu_daz skeleton profile with some entries (``key = "value"`` lines) replaced,
+    written to ``folder``: a deliberately wrong profile for the mapping checks."""
+    import re
+
+    text = _CMU_DAZ.read_text()
+    for key, value in change.items():
+        text, n = re.subn(rf'(?m)^{key} = ".*"$', f'{key} = "{value}"', text)
+        assert n == 1, key
+    path = folder / "edited.toml"
+    path.write_text(text)
+    return path
+
+
+def swapped_legs(folder: Path) -> Path:
+    """The cmu_daz skeleton profile with its left and right legs swapped."""
+    import re
+
+    joints = dict(re.findall(r'(?m)^(\w+) = "(.*)"$', _CMU_DAZ.read_text()))
+    change = {}
+    for j in ("hip", "knee", "ankle", "toe"):
+        change[f"left_{j}"], change[f"right_{j}"] = joints[f"right_{j}"], joints[f"left_{j}"]
+    return edited_skeleton(folder, change)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from pathlib import Path
 
 import pytest
@@ -14,33 +13,12 @@ from gmpctl.core.robot_profile import load_robot_profile
 from gmpctl.core.store import ArtifactStore
 from gmpctl.retarget.gates import GATES, flags, mapping_figures
 from gmpctl.retarget.preprocess import preprocess_clip
-from helpers import gmpctl
+from helpers import edited_skeleton, gmpctl, swapped_legs
 
 REPO = Path(__file__).resolve().parents[2]
 SHORT_CLIP = REPO / "data" / "mocap" / "cmu_daz_16_36.bvh"
 STYLE_CLIP = REPO / "data" / "mocap" / "100style_Neutral_FW_first1200.bvh"
 PROFILE = load_robot_profile("unitree_g1")
-SWAPS = {"hip", "knee", "ankle", "toe"}
-
-
-def _skeleton(tmp_path: Path, change: dict[str, str]) -> Path:
-    """The cmu_daz skeleton profile with some joint mappings replaced, as a file."""
-    text = (REPO / "profiles" / "skeletons" / "cmu_daz.toml").read_text()
-    for key, value in change.items():
-        text, n = re.subn(rf'(?m)^{key} = ".*"$', f'{key} = "{value}"', text)
-        assert n == 1, key
-    path = tmp_path / "wrong.toml"
-    path.write_text(text)
-    return path
-
-
-def _swapped_legs(tmp_path: Path) -> Path:
-    text = (REPO / "profiles" / "skeletons" / "cmu_daz.toml").read_text()
-    data = dict(re.findall(r'(?m)^(\w+) = "(.*)"$', text))
-    change = {}
-    for j in SWAPS:
-        change[f"left_{j}"], change[f"right_{j}"] = data[f"right_{j}"], data[f"left_{j}"]
-    return _skeleton(tmp_path, change)
 
 
 def _mapping(path: Path, skeleton: Path | None = None) -> dict:
@@ -57,13 +35,13 @@ def test_real_clips_pass_the_mapping_checks(clip: Path) -> None:
 
 
 def test_swapped_legs_are_detected_from_the_data(tmp_path: Path) -> None:
-    fig = _mapping(SHORT_CLIP, _swapped_legs(tmp_path))
+    fig = _mapping(SHORT_CLIP, swapped_legs(tmp_path))
     assert fig["side_share_legs"] < 0.1 and fig["side_share_arms"] >= 0.95
     assert [f.split(" ", 1)[0] for f in flags(fig)] == ["side_share_legs"]
 
 
 def test_collar_mapped_as_shoulder_is_flagged(tmp_path: Path) -> None:
-    wrong = _skeleton(tmp_path, {"left_shoulder": "lCollar", "right_shoulder": "rCollar"})
+    wrong = edited_skeleton(tmp_path, {"left_shoulder": "lCollar", "right_shoulder": "rCollar"})
     fig = _mapping(SHORT_CLIP, wrong)
     assert fig["shoulder_width"] < 0.4 and fig["side_share_arms"] >= 0.95
     assert [f.split(" ", 1)[0] for f in flags(fig)] == ["shoulder_width"]
@@ -80,7 +58,7 @@ def test_flags_name_the_figure_its_value_and_the_threshold() -> None:
 
 
 def test_strict_exits_2_and_commits_nothing_while_a_plain_run_flags(tmp_path: Path) -> None:
-    wrong = str(_swapped_legs(tmp_path))
+    wrong = str(swapped_legs(tmp_path))
     args = ("retarget", str(SHORT_CLIP), "--no-mirror", "--workers", "1", "--skeleton", wrong)
     strict = gmpctl(*args, "--strict", store=tmp_path / "strict")
     assert strict.returncode == 2, strict.stderr
