@@ -33,7 +33,6 @@ OPEN = {"core", "metrics"}
 #: redesign splits them; a module leaves this list when it is split).
 MAX_LINES = 400
 OVERSIZED = {
-    "core/motionlog.py": 744,
     "core/robot_model.py": 560,
     "core/robot_profile.py": 615,
     "evaluate/stage.py": 467,

@@ -28,6 +28,7 @@ from gmpctl.core.motion import Motion
 from gmpctl.core.motionlog import (
     KEYPOINT_TOPIC,
     METADATA_NAME,
+    RESERVED_KEYS,
     STATE_TOPIC,
     TF_TOPIC,
     read_motion,
@@ -271,7 +272,7 @@ def test_not_mcap_truncated_missing_file_name_the_file(tmp_path: Path) -> None:
 def test_unsupported_version_is_an_input_error(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(motionlog, "SCHEMA_VERSION", 99)
+    monkeypatch.setattr(motionlog.write, "SCHEMA_VERSION", 99)  # where it is written
     path = write_motion(tmp_path / "future.mcap", make_motion(t=3))
     monkeypatch.undo()
     with pytest.raises(InputError, match=r"future\.mcap: motion log schema_version '99'"):
@@ -311,9 +312,6 @@ def test_reserved_or_bad_metadata_is_refused_at_write(tmp_path: Path) -> None:
     assert not list(tmp_path.iterdir())
 
 
-_RESERVED = {"schema_version", "fps", "frames", "metadata_keys", "start_time_ns"}
-
-
 @st.composite
 def motions(draw: st.DrawFn) -> Motion:
     t = draw(st.integers(1, 12))
@@ -322,7 +320,9 @@ def motions(draw: st.DrawFn) -> Motion:
     quat = draw(arrays(np.float64, (t, 4), elements=st.floats(-1.0, 1.0)))
     norm = np.linalg.norm(quat, axis=1, keepdims=True)
     quat = np.where(norm > 0.1, quat / np.where(norm > 0.1, norm, 1.0), [1.0, 0.0, 0.0, 0.0])
-    keys = st.text(min_size=1, max_size=8).filter(lambda s: s not in _RESERVED)
+    keys = st.text(min_size=1, max_size=8).filter(
+        lambda s: s not in RESERVED_KEYS | {"start_time_ns"}
+    )
     command = draw(st.booleans())
     return Motion(
         fps=draw(st.floats(1.0, 1000.0)),
