@@ -40,7 +40,6 @@ OVERSIZED = {
     "retarget/bvh.py": 672,
     "retarget/kinematics.py": 763,
     "retarget/preprocess.py": 677,
-    "retarget/solver.py": 1228,
 }
 MAX_FUNCTION_LINES = 60
 LONG_FUNCTIONS = {

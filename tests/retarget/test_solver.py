@@ -23,18 +23,12 @@ from gmpctl.retarget.kinematics import (
 )
 from gmpctl.retarget.preprocess import PreprocessConfig, load_human_motion, load_human_motions
 from gmpctl.retarget.quality import quality_figures
-from gmpctl.retarget.solver import (
-    RobotTrajectory,
-    _System,
-    band_matrix,
-    continuous_quaternions,
-    free_coordinates,
-    human_pelvis_frame,
-    projected_step,
-    retarget_clip,
-    run_means,
-    solve_banded,
-)
+from gmpctl.retarget.solver.clip import continuous_quaternions, retarget_clip
+from gmpctl.retarget.solver.common import RobotTrajectory
+from gmpctl.retarget.solver.loops import run_means
+from gmpctl.retarget.solver.problem import human_pelvis_frame
+from gmpctl.retarget.solver.steps import free_coordinates, projected_step
+from gmpctl.retarget.solver.system import _System, band_matrix, solve_banded
 
 REPO = Path(__file__).resolve().parents[2]
 MOCAP = REPO / "data" / "mocap"
