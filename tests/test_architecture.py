@@ -38,7 +38,6 @@ OVERSIZED = {
     "evaluate/stage.py": 467,
     "locomotion/env.py": 674,
     "retarget/bvh.py": 672,
-    "retarget/preprocess.py": 677,
 }
 MAX_FUNCTION_LINES = 60
 LONG_FUNCTIONS = {
