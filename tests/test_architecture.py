@@ -37,7 +37,6 @@ OVERSIZED = {
     "core/robot_profile.py": 615,
     "evaluate/stage.py": 467,
     "locomotion/env.py": 674,
-    "retarget/bvh.py": 672,
 }
 MAX_FUNCTION_LINES = 60
 LONG_FUNCTIONS = {
