@@ -33,7 +33,6 @@ OPEN = {"core", "metrics"}
 #: redesign splits them; a module leaves this list when it is split).
 MAX_LINES = 400
 OVERSIZED = {
-    "core/robot_model.py": 560,
     "core/robot_profile.py": 615,
     "evaluate/stage.py": 467,
     "locomotion/env.py": 674,
@@ -42,9 +41,9 @@ MAX_FUNCTION_LINES = 60
 LONG_FUNCTIONS = {
     ("command/backprop.py", "train_backprop"): 78,
     ("command/stage.py", "run_fit_command"): 80,
-    ("core/robot_model.py", "load_mujoco_model"): 97,
-    ("core/robot_model.py", "mujoco_index"): 64,
-    ("core/robot_model.py", "load_pinocchio_model"): 70,
+    ("core/robot_model/mujoco_model.py", "load_mujoco_model"): 97,
+    ("core/robot_model/index.py", "mujoco_index"): 64,
+    ("core/robot_model/pinocchio.py", "load_pinocchio_model"): 70,
     ("evaluate/stage.py", "run_eval"): 65,
     ("locomotion/env.py", "__init__"): 81,
     ("locomotion/env.py", "rewards"): 70,
