@@ -33,7 +33,6 @@ OPEN = {"core", "metrics"}
 #: redesign splits them; a module leaves this list when it is split).
 MAX_LINES = 400
 OVERSIZED = {
-    "core/robot_profile.py": 615,
     "evaluate/stage.py": 467,
     "locomotion/env.py": 674,
 }

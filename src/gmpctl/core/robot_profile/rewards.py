@@ -1,0 +1,122 @@
+"""The reward tables of a robot profile: task, regularisation, gait and guidance terms, each
+with its weight (and kernel width)."""
+
+from __future__ import annotations
+
+import sys
+from typing import Annotated
+
+from pydantic import (
+    AfterValidator,
+    Field,
+)
+
+from gmpctl.core.robot_profile.sections import _Strict
+
+if sys.version_info >= (3, 11):
+    pass
+else:  # pragma: no cover - exercised on Python 3.10 only
+    pass
+
+
+class RewardTerm(_Strict):
+    """One reward term: weight * kernel; a weight of 0 disables the term."""
+
+    weight: float = Field(description="Scale of the term (negative for penalties).")
+    sigma: float | None = Field(
+        default=None,
+        gt=0,
+        description="Kernel width for tracking terms: weight * exp(-error / sigma); "
+        "None for plain penalty terms.",
+    )
+
+
+def _tracking(term: RewardTerm) -> RewardTerm:
+    if term.sigma is None:
+        raise ValueError("tracking reward term needs a 'sigma'")
+    return term
+
+
+TrackingTerm = Annotated[RewardTerm, AfterValidator(_tracking)]
+
+
+class TaskRewards(_Strict):
+    """Command-following rewards (err: squared velocity error)."""
+
+    lin_vel_tracking: TrackingTerm = Field(
+        description="Base xy linear velocity vs command (its weight is used by the MELV metric)."
+    )
+    ang_vel_tracking: TrackingTerm = Field(description="Base yaw rate vs command.")
+
+
+class RegularizationRewards(_Strict):
+    """Stability and smoothness terms (the paper's list)."""
+
+    lin_vel_z: RewardTerm = Field(description="Penalty on base vertical velocity squared.")
+    ang_vel_xy: RewardTerm = Field(description="Penalty on base roll/pitch rate squared.")
+    orientation: RewardTerm = Field(description="Penalty on projected gravity xy squared.")
+    torques: RewardTerm = Field(description="Penalty on joint torques squared.")
+    dof_vel: RewardTerm = Field(description="Penalty on joint velocities squared.")
+    dof_acc: RewardTerm = Field(description="Penalty on joint accelerations squared.")
+    action_rate: RewardTerm = Field(description="Penalty on action change squared.")
+    action_smoothness: RewardTerm = Field(
+        description="Penalty on the second difference of the actions squared."
+    )
+    dof_deviation: RewardTerm = Field(
+        description="Penalty on the sum of (q - q_default)^2 over the active joints (the paper's)."
+    )
+    feet_air_time: RewardTerm = Field(
+        description="Reward at a (contact-filtered) touchdown while commanded to move: "
+        "max(0, min(T_air, `rewards.feet_air_time_cap`) - `rewards.feet_air_time_target`)."
+    )
+    no_fly: RewardTerm = Field(
+        description="Reward for a support pattern: exactly one foot on the floor while "
+        "commanded to move (single support), both while commanded to stand."
+    )
+    self_collision: RewardTerm = Field(
+        description="Penalty per contact between two of the robot's own bodies."
+    )
+    termination: RewardTerm = Field(description="Reward on early termination (not timeout).")
+
+
+class GaitRewards(_Strict):
+    """Rewards for stepping when and where the gait source steps (the prior's reference,
+    or a fixed clock for the baseline): :mod:`gmpctl.locomotion.gait`."""
+
+    contact_match: RewardTerm = Field(
+        default=RewardTerm(weight=0.0),
+        description="Fraction of feet whose (filtered) floor contact equals the gait's.",
+    )
+    foot_height: RewardTerm = Field(
+        default=RewardTerm(weight=0.0, sigma=0.0025),
+        description="exp(-sum_f (h_f - h_ref_f)^2 / sigma): sole heights above the floor "
+        "against the gait's (m^2).",
+    )
+
+
+class GuidanceRewards(_Strict):
+    """Rewards for following the motion prior's reference motion (err: plain norm)."""
+
+    joint_pos: TrackingTerm = Field(description="Active joint angles vs reference.")
+    keypoint_pos: TrackingTerm = Field(
+        description="Keypoint positions (relative to the base, heading frame) vs reference."
+    )
+
+
+class Rewards(_Strict):
+    """All reward terms and their shared settings."""
+
+    feet_air_time_target: float = Field(
+        ge=0, description="Air time in s subtracted in the feet_air_time term."
+    )
+    feet_air_time_cap: float | None = Field(
+        default=None,
+        gt=0,
+        description="Air time in s beyond which a swing earns no more (None: no cap).",
+    )
+    task: TaskRewards = Field(description="Command-following rewards.")
+    regularization: RegularizationRewards = Field(description="Stability and smoothness terms.")
+    guidance: GuidanceRewards = Field(description="Motion-prior guidance rewards.")
+    gait: GaitRewards = Field(
+        default_factory=GaitRewards, description="Stepping with the gait source."
+    )
