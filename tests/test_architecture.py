@@ -34,7 +34,6 @@ OPEN = {"core", "metrics"}
 MAX_LINES = 400
 OVERSIZED = {
     "evaluate/stage.py": 467,
-    "locomotion/env.py": 674,
 }
 MAX_FUNCTION_LINES = 60
 LONG_FUNCTIONS = {
@@ -45,7 +44,7 @@ LONG_FUNCTIONS = {
     ("core/robot_model/pinocchio.py", "load_pinocchio_model"): 70,
     ("evaluate/stage.py", "run_eval"): 65,
     ("locomotion/env.py", "__init__"): 81,
-    ("locomotion/env.py", "rewards"): 70,
+    ("locomotion/rewards.py", "reward_terms"): 66,
     ("locomotion/env.py", "_step"): 74,
     ("locomotion/stage.py", "run_train"): 104,
     ("play/video.py", "write_video"): 62,

@@ -29,9 +29,7 @@ or a ``contacts.terminate`` body touching the floor; time-outs are reported as s
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -42,9 +40,15 @@ from tensordict import TensorDict
 from gmpctl.core.commands import sample_commands, sample_intervals
 from gmpctl.core.robot_profile import RobotProfile
 from gmpctl.locomotion import gait
-from gmpctl.locomotion.amp import amp_observation
 from gmpctl.locomotion.backend import MujocoBatchBackend, PhysicsBackend
 from gmpctl.locomotion.config import TaskConfig
+from gmpctl.locomotion.curriculum import (
+    commands_now,
+    curriculum_state,
+    load_curriculum_state,
+    penalty_scale,
+    update_curriculum,
+)
 from gmpctl.locomotion.frames import (
     into_heading,
     quat_rotate,
@@ -52,55 +56,13 @@ from gmpctl.locomotion.frames import (
     robot_features,
     yaw,
 )
-from gmpctl.locomotion.reference import ReferenceGenerator
+from gmpctl.locomotion.observations import ObsLayout, obs_layout, observe
+from gmpctl.locomotion.randomization import init_randomization, push_intervals, randomize
+from gmpctl.locomotion.reference import ReferenceGenerator, check_reference
+from gmpctl.locomotion.reset import reset
+from gmpctl.locomotion.rewards import reward_terms
 from gmpctl.locomotion.scene import Scene, build_scene
 from gmpctl.locomotion.start import StartStates
-
-#: Observation scales (legged_gym's) and noise amplitudes (uniform, before scaling).
-ANG_VEL_SCALE, DOF_VEL_SCALE, LIN_VEL_SCALE = 0.25, 0.05, 2.0
-NOISE = {"ang_vel": 0.2, "gravity": 0.05, "dof_pos": 0.01, "dof_vel": 1.5}
-#: The regularisation penalties the penalty curriculum scales.
-PENALTIES = (
-    "lin_vel_z",
-    "ang_vel_xy",
-    "orientation",
-    "torques",
-    "dof_vel",
-    "dof_acc",
-    "action_rate",
-    "action_smoothness",
-    "dof_deviation",
-    "self_collision",
-)
-
-
-@dataclass(frozen=True)
-class ObsLayout:
-    """Names and sizes of the observation blocks, in order, per group."""
-
-    policy: tuple[tuple[str, int], ...]
-    critic: tuple[tuple[str, int], ...]
-
-    def to_dict(self) -> dict[str, list[list[Any]]]:
-        return {"policy": [list(b) for b in self.policy], "critic": [list(b) for b in self.critic]}
-
-
-def _check_reference(layout: Any, profile: RobotProfile) -> None:
-    """The reference must describe this robot at this control rate."""
-    from gmpctl.core.errors import InputError
-
-    rate = 1.0 / (profile.physics.timestep * profile.physics.decimation)
-    if tuple(layout.joint_names) != tuple(profile.joints.active):
-        raise InputError(
-            f"the reference motion's joints ({len(layout.joint_names)}, profile "
-            f"{layout.profile or '?'!r}) are not robot {profile.name!r}'s active joints "
-            f"({len(profile.joints.active)}) in its order"
-        )
-    if abs(float(layout.fps) - rate) > 1e-6:
-        raise InputError(
-            f"the reference motion runs at {layout.fps:g} fps; robot {profile.name!r} is "
-            f"controlled at {rate:g} Hz (physics.timestep x decimation)"
-        )
 
 
 class LocomotionEnv(VecEnv):
@@ -127,7 +89,7 @@ class LocomotionEnv(VecEnv):
         self.backend = backend or MujocoBatchBackend(self.scene.model, num_envs, nthread)
         self.reference = reference if config.guidance == "gmp" else None
         if self.reference is not None:
-            _check_reference(self.reference.layout, profile)
+            check_reference(self.reference.layout, profile)
         self.starts = starts if config.start_from_motion > 0 else None
         self.gait_source: str | None = None
         if config.gait and config.guidance == "gmp":
@@ -240,141 +202,36 @@ class LocomotionEnv(VecEnv):
     # ---------------------------------------------------------- randomisation
 
     def _init_randomization(self) -> None:
-        self.friction = torch.ones(self.num_envs)
-        self.added_mass = torch.zeros(self.num_envs)
-        self.gain_scale = torch.ones(self.num_envs)
-        if not isinstance(self.backend, MujocoBatchBackend):
-            self._dr = False
-            return
-        self._dr = True
-        model = self.scene.model
-        self._floor = int(model.geom("floor").id)
-        self._geom_friction = self.backend.expand("geom_friction")
-        self._body_mass = self.backend.expand("body_mass")
-        self._gainprm = self.backend.expand("actuator_gainprm")
-        self._biasprm = self.backend.expand("actuator_biasprm")
-        self._mass0 = float(model.body_mass[self.base_body])
-        self._gain0 = np.array(model.actuator_gainprm[:, 0])
-        self._bias0 = np.array(model.actuator_biasprm[:, 1:3])
+        return init_randomization(self)
 
     def _randomize(self, ids: np.ndarray) -> None:
-        if not self._dr or len(ids) == 0:
-            return
-        r = self.config.randomization
-        n = len(ids)
-        fr = self.rng.uniform(*r.friction, n)
-        mass = self.rng.uniform(*r.added_mass_kg, n)
-        gain = self.rng.uniform(*r.gain_scale, n)
-        self._geom_friction[ids, self._floor, 0] = fr
-        self._body_mass[ids, self.base_body] = self._mass0 + mass
-        self._gainprm[ids, :, 0] = self._gain0[None] * gain[:, None]
-        self._biasprm[ids, :, 1:3] = self._bias0[None] * gain[:, None, None]
-        self.friction[ids] = torch.from_numpy(fr).float()
-        self.added_mass[ids] = torch.from_numpy(mass).float()
-        self.gain_scale[ids] = torch.from_numpy(gain).float()
+        return randomize(self, ids)
 
     # ------------------------------------------------------------------ reset
 
     def reset_envs(self, ids: torch.Tensor) -> None:
         """Restart environments ``ids``: default pose (joint noise, random heading),
         fresh commands and randomisation, reference anchored to the new state."""
-        n = int(ids.numel())
-        if n == 0:
-            return
-        ids_np = ids.numpy()
-        self._randomize(ids_np)
-        qpos = np.tile(self.init_qpos, (n, 1))
-        qpos[:, self.q_adr] += self.rng.uniform(-0.05, 0.05, (n, len(self.q_adr)))
-        heading = self.rng.uniform(-math.pi, math.pi, n)
-        qpos[:, self.bq + 3] = np.cos(heading / 2)
-        qpos[:, self.bq + 6] = np.sin(heading / 2)
-        qvel = np.zeros((n, self.backend.qvel().shape[1]))
-        from_motion = np.zeros(n, dtype=bool)
-        if self.starts is not None:
-            from_motion = self.rng.random(n) < self.config.start_from_motion
-        k = int(from_motion.sum())
-        start_feats = start_cmd = None
-        if k:
-            assert self.starts is not None
-            h, quat, joints, lin, ang, jvel, start_feats, start_cmd = self.starts.sample(
-                self.rng, k, heading[from_motion]
-            )
-            rows = np.flatnonzero(from_motion)
-            qpos[rows, self.bq + 2] = h
-            qpos[rows, self.bq + 3 : self.bq + 7] = quat
-            qpos[np.ix_(rows, self.q_adr)] = joints
-            qvel[rows, self.bv : self.bv + 3] = lin
-            qvel[rows, self.bv + 3 : self.bv + 6] = ang
-            qvel[np.ix_(rows, self.v_adr)] = jvel
-        self.backend.reset(ids_np, qpos, qvel)
-        self._read()
-        for buf in (
-            self.actions,
-            self.last_actions,
-            self.last_last_actions,
-            self.last_dof_vel,
-            self.air_time,
-        ):
-            buf[ids] = 0.0
-        self.last_contact[ids] = self.contact[ids]
-        self.seen_contact[ids] = False
-        self.episode_length_buf[ids] = 0
-        self.lin_kernel_sum[ids] = 0.0
-        self.prev_keypoints[ids] = self.keypoints[ids]
-        cc = self.commands_now()
-        self.command[ids] = sample_commands(cc, n, self.generator)
-        motion_ids = torch.from_numpy(from_motion)
-        if start_cmd is not None:
-            self.command[ids[motion_ids]] = torch.from_numpy(start_cmd).float()
-        self.to_resample[ids] = sample_intervals(cc, n, 1 / self.dt, self.generator)
-        self.to_push[ids] = self._push_intervals(n)
-        if self.reference is not None:
-            feats = self.features()[ids]
-            if start_feats is not None:
-                feats[motion_ids] = torch.from_numpy(start_feats).float()
-            self.reference.anchor(ids, feats)
-            self.ref_next[ids] = self.reference.advance_some(ids, self.command[ids])
+        reset(self, ids)
 
     def commands_now(self) -> Any:
         """The command ranges drawn from now (the forward range narrowed by the curriculum)."""
-        cc = self.config.commands
-        if self.vx_max >= cc.vx[1]:
-            return cc
-        return cc.model_copy(update={"vx": (cc.vx[0], max(cc.vx[0], self.vx_max))})
+        return commands_now(self)
 
     def curriculum_state(self) -> dict[str, float]:
         """What a resumed run needs to continue the curriculum."""
-        return {"vx_max": float(self.vx_max), "env_steps": float(self.env_steps)}
+        return curriculum_state(self)
 
     def load_curriculum_state(self, state: dict[str, float] | None) -> None:
-        if state and "vx_max" in state:
-            self.vx_max = float(state["vx_max"])
-        if state and "env_steps" in state:
-            self.env_steps = float(state["env_steps"])
+        return load_curriculum_state(self, state)
 
     def penalty_scale(self) -> float:
         """The penalty curriculum's share of the regularisation weights now."""
-        c = self.config
-        if c.penalty_ramp_steps <= 0:
-            return 1.0
-        done = min(1.0, self.env_steps / c.penalty_ramp_steps)
-        return c.penalty_start + (1.0 - c.penalty_start) * done
+        return penalty_scale(self)
 
     def _update_curriculum(self, done_ids: torch.Tensor) -> None:
         """Accumulate finished episodes' mean tracking kernel; widen the range when good."""
-        if not self.config.command_curriculum or done_ids.numel() == 0:
-            return
-        if self.vx_max >= self.config.commands.vx[1]:
-            return
-        steps = self.episode_length_buf[done_ids].float().clamp(min=1)
-        mean = (self.lin_kernel_sum[done_ids] / steps).sum()
-        total, count = self._curriculum
-        total, count = total + float(mean), count + int(done_ids.numel())
-        if count >= max(1, self.num_envs // 2):
-            if total / count > self.config.curriculum_threshold:
-                self.vx_max = min(self.vx_max + 0.1, self.config.commands.vx[1])
-            total, count = 0.0, 0
-        self._curriculum = (total, count)
+        return update_curriculum(self, done_ids)
 
     # ------------------------------------------------------------------ gait
 
@@ -396,90 +253,16 @@ class LocomotionEnv(VecEnv):
         return (self.command[:, :2].norm(dim=1) > 0.1) | (self.command[:, 2].abs() > 0.1)
 
     def _push_intervals(self, n: int) -> torch.Tensor:
-        mean = self.config.randomization.push_interval_s / self.dt
-        return (torch.rand(n, generator=self.generator) * 2 * mean).long() + 1
+        return push_intervals(self, n)
 
     # ------------------------------------------------------------ observations
 
     def _obs_layout(self) -> ObsLayout:
-        j = self.num_actions
-        policy: list[tuple[str, int]] = [
-            ("base_ang_vel", 3),
-            ("projected_gravity", 3),
-            ("command", 3),
-            ("dof_pos", j),
-            ("dof_vel", j),
-            ("last_action", j),
-        ]
-        if self.reference is not None:
-            policy.append(("reference_next", self.reference.layout.dim))
-        if self.gait_source is not None:
-            policy.append(("gait", 4))
-        if self.gait_source == "clock":
-            policy.append(("clock_phase", 2))
-        critic = [
-            *policy,
-            ("base_lin_vel", 3),
-            ("base_height", 1),
-            ("foot_contact", 2),
-            ("friction", 1),
-            ("added_mass", 1),
-        ]
-        return ObsLayout(tuple(policy), tuple(critic))
+        return obs_layout(self)
 
     def observations(self) -> TensorDict:
         """The ``policy`` and ``critic`` groups of the current state."""
-        clean = [
-            self.ang_vel_b * ANG_VEL_SCALE,
-            self.gravity_b,
-            self.command / self.cmd_scale,
-            self.dof_pos - self.q_default,
-            self.dof_vel * DOF_VEL_SCALE,
-            self.actions,
-        ]
-        noisy = list(clean)
-        k = self.config.randomization.obs_noise
-        if k > 0:
-            scales = (
-                NOISE["ang_vel"] * ANG_VEL_SCALE,
-                NOISE["gravity"],
-                0.0,
-                NOISE["dof_pos"],
-                NOISE["dof_vel"] * DOF_VEL_SCALE,
-                0.0,
-            )
-            for i, s in enumerate(scales):
-                if s:
-                    u = torch.rand(clean[i].shape, generator=self.generator) * 2 - 1
-                    noisy[i] = clean[i] + k * s * u
-        if self.reference is not None:
-            clean.append(self.ref_next)
-            noisy.append(self.ref_next)
-        if self.gait_source is not None:
-            raw = self.reference.raw() if self.reference is not None else None
-            contact, height = self.gait_targets(raw)
-            block = [contact.float(), height / gait.CLOCK_SWING_HEIGHT]
-            if self.gait_source == "clock":
-                phase = gait.clock_phase((self.episode_length_buf + 1).float() * self.dt)
-                angle = 2 * math.pi * phase
-                block.append(torch.stack((torch.sin(angle), torch.cos(angle)), dim=1))
-            clean.append(torch.cat(block, dim=1))
-            noisy.append(clean[-1])
-        lin_vel_b = quat_rotate_inverse(self.base_quat, self.lin_vel_w)
-        privileged = [
-            lin_vel_b * LIN_VEL_SCALE,
-            self.base_pos[:, 2:3],
-            self.contact.float(),
-            self.friction[:, None],
-            self.added_mass[:, None],
-        ]
-        groups = {
-            "policy": torch.cat(noisy, dim=-1),
-            "critic": torch.cat(clean + privileged, dim=-1),
-        }
-        if self.config.guidance == "amp":
-            groups["amp"] = amp_observation(self.dof_pos, self.dof_vel, lin_vel_b, self.ang_vel_b)
-        return TensorDict(groups, batch_size=[self.num_envs])
+        return observe(self)
 
     def get_observations(self) -> TensorDict:
         return self.observations()
@@ -488,74 +271,7 @@ class LocomotionEnv(VecEnv):
 
     def rewards(self) -> dict[str, torch.Tensor]:
         """Every reward term ``(B,)``, weighted (profile ``rewards``)."""
-        rw = self.profile.rewards
-        task, reg, guid = rw.task, rw.regularization, rw.guidance
-        heading = yaw(self.base_quat)
-        v_h = into_heading(self.lin_vel_w, heading)
-        w_z = self.ang_vel_w[:, 2]
-        err_lin = ((v_h[:, :2] - self.command[:, :2]) ** 2).sum(dim=1)
-        err_yaw = (w_z - self.command[:, 2]) ** 2
-        contact = self.contact | self.last_contact  # legged_gym's contact filter
-        first_contact = (self.air_time > 0) & contact & self.seen_contact
-        moving = self._moving()
-        air_time = self.air_time
-        if rw.feet_air_time_cap is not None:
-            air_time = air_time.clamp(max=rw.feet_air_time_cap)
-        gain = (air_time - rw.feet_air_time_target).clamp(min=0.0)  # no negative part
-        air = (gain * first_contact).sum(dim=1) * moving
-        on_floor = contact.sum(dim=1)
-        support = torch.where(moving, on_floor == 1, on_floor == 2).float()
-        self._lin_kernel = torch.exp(-err_lin / float(task.lin_vel_tracking.sigma or 1.0))
-        terms = {
-            "lin_vel_tracking": task.lin_vel_tracking.weight
-            * torch.exp(-err_lin / float(task.lin_vel_tracking.sigma or 1.0)),
-            "ang_vel_tracking": task.ang_vel_tracking.weight
-            * torch.exp(-err_yaw / float(task.ang_vel_tracking.sigma or 1.0)),
-            "lin_vel_z": reg.lin_vel_z.weight * self.lin_vel_w[:, 2] ** 2,
-            "ang_vel_xy": reg.ang_vel_xy.weight * (self.ang_vel_b[:, :2] ** 2).sum(dim=1),
-            "orientation": reg.orientation.weight * (self.gravity_b[:, :2] ** 2).sum(dim=1),
-            "torques": reg.torques.weight * (self.torques**2).sum(dim=1),
-            "dof_vel": reg.dof_vel.weight * (self.dof_vel**2).sum(dim=1),
-            "dof_acc": reg.dof_acc.weight
-            * (((self.dof_vel - self.last_dof_vel) / self.dt) ** 2).sum(dim=1),
-            "action_rate": reg.action_rate.weight
-            * ((self.actions - self.last_actions) ** 2).sum(dim=1),
-            "action_smoothness": reg.action_smoothness.weight
-            * ((self.actions - 2 * self.last_actions + self.last_last_actions) ** 2).sum(dim=1),
-            "dof_deviation": reg.dof_deviation.weight
-            * ((self.dof_pos - self.q_default) ** 2).sum(dim=1),
-            "feet_air_time": reg.feet_air_time.weight * air,
-            "no_fly": reg.no_fly.weight * support,
-            "self_collision": reg.self_collision.weight * self.self_contacts,
-        }
-        scale = self.penalty_scale()
-        if scale != 1.0:
-            for key in PENALTIES:
-                terms[key] = terms[key] * scale
-        ref = self.reference.raw() if self.reference is not None else None
-        if self.gait_source is not None:
-            g = rw.gait
-            ref_contact, ref_height = self.gait_targets(ref)
-            terms["gait_contact"] = g.contact_match.weight * gait.contact_match(
-                contact, ref_contact
-            )
-            terms["gait_foot_height"] = g.foot_height.weight * gait.foot_height_kernel(
-                self.foot_heights(), ref_height, float(g.foot_height.sigma or 1.0)
-            )
-        if self.reference is not None and ref is not None:
-            s = self.reference.layout.slices
-            q_ref = ref[:, s["q"]]
-            p_ref = ref[:, s["p_key"]]
-            p = into_heading(self.keypoints - self.base_pos[:, None], heading).flatten(1)
-            if self.config.r_dof:
-                terms["joint_pos"] = guid.joint_pos.weight * torch.exp(
-                    -(self.dof_pos - q_ref).norm(dim=1) / float(guid.joint_pos.sigma or 1.0)
-                )
-            if self.config.r_keypos:
-                terms["keypoint_pos"] = guid.keypoint_pos.weight * torch.exp(
-                    -(p - p_ref).norm(dim=1) / float(guid.keypoint_pos.sigma or 1.0)
-                )
-        return terms
+        return reward_terms(self)
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         """rsl-rl's :meth:`VecEnv.step`: PD targets for ``decimation`` substeps, then

@@ -19,7 +19,8 @@ from typing import Any
 
 import torch
 
-from gmpctl.locomotion.env import ANG_VEL_SCALE, DOF_VEL_SCALE, LIN_VEL_SCALE, LocomotionEnv
+from gmpctl.locomotion.env import LocomotionEnv
+from gmpctl.locomotion.observations import ANG_VEL_SCALE, DOF_VEL_SCALE, LIN_VEL_SCALE
 from gmpctl.locomotion.train import actor_of
 
 

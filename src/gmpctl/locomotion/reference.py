@@ -19,10 +19,13 @@ after about 2.2 M steps, ``reset`` 10.7 s after 3.8 M, so ``continuous`` is the 
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
 
 from gmpctl.command import CommandEncoder
 from gmpctl.core.features import MIN_STD
+from gmpctl.core.robot_profile import RobotProfile
 from gmpctl.prior import Prior
 
 
@@ -81,3 +84,21 @@ def reference_from_artifact(
 
     model = load_command(store, art, device)  # type: ignore[arg-type]
     return ReferenceGenerator(model.prior, model.encoder, num_envs, device)
+
+
+def check_reference(layout: Any, profile: RobotProfile) -> None:
+    """The reference must describe this robot at this control rate."""
+    from gmpctl.core.errors import InputError
+
+    rate = 1.0 / (profile.physics.timestep * profile.physics.decimation)
+    if tuple(layout.joint_names) != tuple(profile.joints.active):
+        raise InputError(
+            f"the reference motion's joints ({len(layout.joint_names)}, profile "
+            f"{layout.profile or '?'!r}) are not robot {profile.name!r}'s active joints "
+            f"({len(profile.joints.active)}) in its order"
+        )
+    if abs(float(layout.fps) - rate) > 1e-6:
+        raise InputError(
+            f"the reference motion runs at {layout.fps:g} fps; robot {profile.name!r} is "
+            f"controlled at {rate:g} Hz (physics.timestep x decimation)"
+        )

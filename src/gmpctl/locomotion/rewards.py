@@ -1,0 +1,96 @@
+"""The task's reward terms (profile ``rewards``), each ``(B,)`` and weighted: tracking,
+regularisation (scaled by the penalty curriculum), gait and guidance."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import torch
+
+from gmpctl.locomotion import gait
+from gmpctl.locomotion.frames import into_heading, yaw
+
+if TYPE_CHECKING:
+    from gmpctl.locomotion.env import LocomotionEnv
+
+#: The regularisation penalties the penalty curriculum scales.
+PENALTIES = (
+    "lin_vel_z",
+    "ang_vel_xy",
+    "orientation",
+    "torques",
+    "dof_vel",
+    "dof_acc",
+    "action_rate",
+    "action_smoothness",
+    "dof_deviation",
+    "self_collision",
+)
+
+
+def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
+    """Every reward term ``(B,)``, weighted (profile ``rewards``)."""
+    rw = env.profile.rewards
+    task, reg, guid = rw.task, rw.regularization, rw.guidance
+    heading = yaw(env.base_quat)
+    v_h = into_heading(env.lin_vel_w, heading)
+    w_z = env.ang_vel_w[:, 2]
+    err_lin = ((v_h[:, :2] - env.command[:, :2]) ** 2).sum(dim=1)
+    err_yaw = (w_z - env.command[:, 2]) ** 2
+    contact = env.contact | env.last_contact  # legged_gym's contact filter
+    first_contact = (env.air_time > 0) & contact & env.seen_contact
+    moving = env._moving()
+    air_time = env.air_time
+    if rw.feet_air_time_cap is not None:
+        air_time = air_time.clamp(max=rw.feet_air_time_cap)
+    gain = (air_time - rw.feet_air_time_target).clamp(min=0.0)  # no negative part
+    air = (gain * first_contact).sum(dim=1) * moving
+    on_floor = contact.sum(dim=1)
+    support = torch.where(moving, on_floor == 1, on_floor == 2).float()
+    env._lin_kernel = torch.exp(-err_lin / float(task.lin_vel_tracking.sigma or 1.0))
+    terms = {
+        "lin_vel_tracking": task.lin_vel_tracking.weight
+        * torch.exp(-err_lin / float(task.lin_vel_tracking.sigma or 1.0)),
+        "ang_vel_tracking": task.ang_vel_tracking.weight
+        * torch.exp(-err_yaw / float(task.ang_vel_tracking.sigma or 1.0)),
+        "lin_vel_z": reg.lin_vel_z.weight * env.lin_vel_w[:, 2] ** 2,
+        "ang_vel_xy": reg.ang_vel_xy.weight * (env.ang_vel_b[:, :2] ** 2).sum(dim=1),
+        "orientation": reg.orientation.weight * (env.gravity_b[:, :2] ** 2).sum(dim=1),
+        "torques": reg.torques.weight * (env.torques**2).sum(dim=1),
+        "dof_vel": reg.dof_vel.weight * (env.dof_vel**2).sum(dim=1),
+        "dof_acc": reg.dof_acc.weight
+        * (((env.dof_vel - env.last_dof_vel) / env.dt) ** 2).sum(dim=1),
+        "action_rate": reg.action_rate.weight * ((env.actions - env.last_actions) ** 2).sum(dim=1),
+        "action_smoothness": reg.action_smoothness.weight
+        * ((env.actions - 2 * env.last_actions + env.last_last_actions) ** 2).sum(dim=1),
+        "dof_deviation": reg.dof_deviation.weight * ((env.dof_pos - env.q_default) ** 2).sum(dim=1),
+        "feet_air_time": reg.feet_air_time.weight * air,
+        "no_fly": reg.no_fly.weight * support,
+        "self_collision": reg.self_collision.weight * env.self_contacts,
+    }
+    scale = env.penalty_scale()
+    if scale != 1.0:
+        for key in PENALTIES:
+            terms[key] = terms[key] * scale
+    ref = env.reference.raw() if env.reference is not None else None
+    if env.gait_source is not None:
+        g = rw.gait
+        ref_contact, ref_height = env.gait_targets(ref)
+        terms["gait_contact"] = g.contact_match.weight * gait.contact_match(contact, ref_contact)
+        terms["gait_foot_height"] = g.foot_height.weight * gait.foot_height_kernel(
+            env.foot_heights(), ref_height, float(g.foot_height.sigma or 1.0)
+        )
+    if env.reference is not None and ref is not None:
+        s = env.reference.layout.slices
+        q_ref = ref[:, s["q"]]
+        p_ref = ref[:, s["p_key"]]
+        p = into_heading(env.keypoints - env.base_pos[:, None], heading).flatten(1)
+        if env.config.r_dof:
+            terms["joint_pos"] = guid.joint_pos.weight * torch.exp(
+                -(env.dof_pos - q_ref).norm(dim=1) / float(guid.joint_pos.sigma or 1.0)
+            )
+        if env.config.r_keypos:
+            terms["keypoint_pos"] = guid.keypoint_pos.weight * torch.exp(
+                -(p - p_ref).norm(dim=1) / float(guid.keypoint_pos.sigma or 1.0)
+            )
+    return terms
