@@ -29,12 +29,10 @@ ALLOWED: dict[str, set[str]] = {
 #: package is a stage, imported from outside only as ``from gmpctl.<stage> import name``.
 OPEN = {"core", "metrics"}
 
-#: Modules over the size limit, with the length they may not grow past (issue: the house
-#: redesign splits them; a module leaves this list when it is split).
+#: Modules over the size limit, with the length they may not grow past (a module leaves
+#: this list when it is split; today none is over).
 MAX_LINES = 400
-OVERSIZED = {
-    "evaluate/stage.py": 467,
-}
+OVERSIZED: dict[str, int] = {}
 MAX_FUNCTION_LINES = 60
 LONG_FUNCTIONS = {
     ("command/backprop.py", "train_backprop"): 78,

@@ -22,12 +22,12 @@ from gmpctl.core.heading import quat_rotate, yaw_quat
 from gmpctl.core.motion import Motion, finite_difference_velocities
 from gmpctl.core.robot_profile import load_robot_profile
 from gmpctl.core.store import Artifact, ArtifactStore
+from gmpctl.evaluate.plot import _panel_specs
 from gmpctl.evaluate.stage import (
     PLOT_FILE,
     REPORT_FILE,
     ClipSelection,
     Protocol,
-    _panel_specs,
     run_eval,
 )
 from helpers import write_clips as write_artifact
