@@ -53,3 +53,22 @@ DEFAULT_PROFILE = _DEFAULT_PROFILE
 ProfileOpt = Annotated[
     str, typer.Option("--profile", help="Robot profile name (see `gmpctl profiles ls`) or file.")
 ]
+
+PresetOpt = Annotated[
+    str, typer.Option("--preset", help="Training preset: quick (CPU minutes) or paper.")
+]
+ResumeOpt = Annotated[
+    bool, typer.Option("--resume", help="Continue from the run's newest checkpoint.")
+]
+NameOpt = Annotated[
+    str | None,
+    typer.Option("--name", help="Artifact name (default: its input's, or its robot's, name)."),
+]
+ConfigOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--config",
+        help="TOML file of the stage's settings (README, 'Conventions'): on top of the "
+        "defaults and the preset, under the flags given.",
+    ),
+]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Annotated, Any
 
 import typer
@@ -12,9 +11,13 @@ from rich.table import Table
 from gmpctl.cli.config_file import resolve_config
 from gmpctl.cli.options import (
     DEFAULT_STORE_PATH,
+    ConfigOpt,
     DeviceOpt,
     ForceOpt,
     JsonOpt,
+    NameOpt,
+    PresetOpt,
+    ResumeOpt,
     SeedOpt,
     StoreOpt,
     TorchThreadsOpt,
@@ -67,9 +70,7 @@ def fit_prior(
             show_default=False,
         ),
     ] = None,
-    preset: Annotated[
-        str, typer.Option("--preset", help="Training preset: quick (CPU minutes) or paper.")
-    ] = "quick",
+    preset: PresetOpt = "quick",
     epochs: Annotated[
         int | None, typer.Option("--epochs", min=1, help="Override the preset's epochs.")
     ] = None,
@@ -82,20 +83,9 @@ def fit_prior(
             show_default=False,
         ),
     ] = None,
-    resume: Annotated[
-        bool, typer.Option("--resume", help="Continue from the run's newest checkpoint.")
-    ] = False,
-    name: Annotated[
-        str | None, typer.Option("--name", help="Artifact name (default: the profile name).")
-    ] = None,
-    config_file: Annotated[
-        Path | None,
-        typer.Option(
-            "--config",
-            help="TOML file with \\[train] and \\[figures] tables and holdout (fields as in "
-            "FitPriorConfig); on top of the preset, under the flags given.",
-        ),
-    ] = None,
+    resume: ResumeOpt = False,
+    name: NameOpt = None,
+    config_file: ConfigOpt = None,
     store: StoreOpt = DEFAULT_STORE_PATH,
     device: DeviceOpt = "cpu",
     seed: SeedOpt = 0,

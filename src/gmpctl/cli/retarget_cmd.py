@@ -17,6 +17,7 @@ from gmpctl.cli.options import (
     DeviceOpt,
     ForceOpt,
     JsonOpt,
+    NameOpt,
     ProfileOpt,
     SeedOpt,
     StoreOpt,
@@ -75,9 +76,7 @@ def retarget(
             "--workers", min=0, help="Worker processes; 0 = one per CPU core (at most 8)."
         ),
     ] = 0,
-    name: Annotated[
-        str | None, typer.Option("--name", help="Artifact name (default: the profile name).")
-    ] = None,
+    name: NameOpt = None,
     config: Annotated[
         Path | None,
         typer.Option(

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-from pathlib import Path
 from typing import Annotated, Any
 
 import typer
@@ -11,7 +10,16 @@ from rich.console import Console
 from rich.table import Table
 
 from gmpctl.cli.config_file import given, resolve_config
-from gmpctl.cli.options import DEFAULT_STORE_PATH, DeviceOpt, ForceOpt, JsonOpt, SeedOpt, StoreOpt
+from gmpctl.cli.options import (
+    DEFAULT_STORE_PATH,
+    ConfigOpt,
+    DeviceOpt,
+    ForceOpt,
+    JsonOpt,
+    NameOpt,
+    SeedOpt,
+    StoreOpt,
+)
 from gmpctl.cli.output import Output, artifact_result
 from gmpctl.cli.progress import progress
 from gmpctl.core.device import check_device_spec
@@ -161,17 +169,8 @@ def train(
             "iterations, write the checkpoint's policy as it is (a snapshot).",
         ),
     ] = False,
-    name: Annotated[
-        str | None, typer.Option("--name", help="Artifact name (default: <profile>-<guidance>).")
-    ] = None,
-    config_file: Annotated[
-        Path | None,
-        typer.Option(
-            "--config",
-            help="TOML file with \\[task] and \\[ppo] tables and threads (fields as in "
-            "TaskConfig and PPOSettings); flags given on the command line win.",
-        ),
-    ] = None,
+    name: NameOpt = None,
+    config_file: ConfigOpt = None,
     store: StoreOpt = DEFAULT_STORE_PATH,
     device: DeviceOpt = "cpu",
     seed: SeedOpt = 0,
