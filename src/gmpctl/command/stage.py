@@ -12,7 +12,6 @@ normalisation and the start frames are read from there. Checkpoints go to
 from __future__ import annotations
 
 import json
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,7 +30,8 @@ from gmpctl.core.commands import CommandConfig
 from gmpctl.core.errors import InputError
 from gmpctl.core.features import FeatureLayout
 from gmpctl.core.motion import Motion
-from gmpctl.core.runs import copy_tensorboard, open_run_dir
+from gmpctl.core.runner import finish, start
+from gmpctl.core.runs import copy_tensorboard
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.prior import Prior
 
@@ -136,10 +136,6 @@ def make_env(
     )
 
 
-def _run_dir(store: ArtifactStore, folder: str, resume: bool) -> Path:
-    return open_run_dir(store.root, STAGE, folder, resume)
-
-
 def run_fit_command(
     ref: str | None,
     config: FitCommandConfig,
@@ -166,11 +162,11 @@ def run_fit_command(
         config={**config.model_dump(mode="json"), "seed": seed},
         inputs=[prior_art],
     )
-    found = store.existing(plan)
-    if found is not None and not force:
-        return found, True
-    began = time.perf_counter()
-    run_dir = _run_dir(store, plan.folder_name, resume)
+    run = start(store, plan, force=force, run_folder=plan.folder_name, resume=resume)
+    if isinstance(run, Artifact):
+        return run, True
+    run_dir = run.run_dir
+    assert run_dir is not None
     if config.method == "ppo":
         env = make_env(prior, config, config.ppo.num_envs, seed, device)
         encoder, history, resumed = train_ppo(
@@ -192,11 +188,11 @@ def run_fit_command(
             resume=resume,
             on_iteration=on_iteration,
         )
-    train_seconds = time.perf_counter() - began
+    train_seconds = run.seconds
     encoder = encoder.to(device).eval()
     track = tracking(prior, encoder, config.tracking, seed)
     natural = naturalness(prior, encoder, train_motions, config.tracking, seed)
-    with store.draft(plan, seed=seed, device=device, force=force) as draft:
+    with run.draft(seed=seed, device=device, force=force) as draft:
         save_encoder(encoder, draft.file)
         from gmpctl.command.plot import schedule_trace, tracking_plot
 
@@ -215,11 +211,10 @@ def run_fit_command(
                 "naturalness": natural,
                 "schedule_trace": trace.summary(),
                 "train_seconds": round(train_seconds, 2),
-                "wall_seconds": round(time.perf_counter() - began, 2),
+                "wall_seconds": round(run.seconds, 2),
             }
         )
-    assert draft.artifact is not None
-    return draft.artifact, draft.reused
+    return finish(draft)
 
 
 def save_encoder(encoder: CommandEncoder, file: Callable[[str], Path]) -> None:

@@ -35,6 +35,7 @@ from gmpctl.core.evaluable import (
 )
 from gmpctl.core.motion import META_PROFILE, META_SOURCE, Motion
 from gmpctl.core.motion_artifact import clip_files, load_motions
+from gmpctl.core.runner import finish, start
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.evaluate.plot import plot_distributions
 from gmpctl.metrics.features import check_comparable, check_same_profile
@@ -336,9 +337,9 @@ def run_eval(
         inputs=[inputs.art, inputs.ref_art],
         roles=["evaluated", "reference"],
     )
-    existing = None if force else store.existing(plan)
-    if existing is not None:
-        return existing, True
+    run = start(store, plan, force=force)
+    if isinstance(run, Artifact):
+        return run, True
     evaluated, reference = list(inputs.evaluated.values()), list(inputs.reference.values())
     result = evaluate_motion(
         evaluated,
@@ -349,7 +350,7 @@ def run_eval(
         stride_seconds=protocol.stride_seconds,
     )
     report = _report(inputs, config, result, chosen)
-    with store.draft(plan, seed=seed, device=device, force=force) as draft:
+    with run.draft(seed=seed, device=device, force=force) as draft:
         text = json.dumps(report, indent=2, allow_nan=False)
         draft.file(REPORT_FILE).write_text(text + "\n", encoding="utf-8")
         title = (
@@ -370,5 +371,4 @@ def run_eval(
                 dtw_reference_clips_used=dtw["reference_clips_used"],
                 dtw_reference_frames_skipped=dtw["reference_frames_skipped"],
             )
-    assert draft.artifact is not None
-    return draft.artifact, draft.reused
+    return finish(draft)

@@ -14,7 +14,6 @@ import io
 import os
 import shutil
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -24,7 +23,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from gmpctl.core.errors import InputError
 from gmpctl.core.robot_profile import DEFAULT_PROFILE
-from gmpctl.core.runs import copy_tensorboard, open_run_dir
+from gmpctl.core.runner import finish, start
+from gmpctl.core.runs import copy_tensorboard
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.config import TaskConfig
 from gmpctl.locomotion.train import CHECKPOINT, AmpData, PPOSettings, train_policy
@@ -70,9 +70,7 @@ def run_train(
     optimiser, iteration count and curricula start afresh). The policy is an input of
     the new artifact, and ``init_env_steps`` records the steps it had been trained for."""
     from gmpctl.core.robot_profile import load_robot_profile
-    from gmpctl.locomotion.env import LocomotionEnv
     from gmpctl.locomotion.export import export_policy
-    from gmpctl.locomotion.reference import reference_from_artifact
 
     command = input_command(store, ref)
     init = store.resolve(init_from, "policy") if init_from else None
@@ -90,32 +88,24 @@ def run_train(
         config=recorded,
         inputs=inputs,
     )
-    found = store.existing(plan)
-    if found is not None and not force and not resume:
-        return found, True
-    began = time.perf_counter()
     run_name = run_folder(store, config, seed, artifact_name, inputs)
-    run_dir = open_run_dir(store.root, STAGE, f"{run_name}/rank{rank}", resume)
+    run = start(
+        store,
+        plan,
+        force=force,
+        reuse=not resume,
+        run_folder=f"{run_name}/rank{rank}",
+        resume=resume,
+    )
+    if isinstance(run, Artifact):
+        return run, True
+    run_dir = run.run_dir
+    assert run_dir is not None
     if resume and not (run_dir / CHECKPOINT).is_file():
         _checkpoint_from_artifact(store, run_name, run_dir / CHECKPOINT)
     profile = load_robot_profile(config.profile)
-    n = config.ppo.num_envs
-    reference = (
-        reference_from_artifact(store, command, n, device)
-        if config.task.guidance == "gmp"
-        else None
-    )
-    starts = start_states_of(store, command, profile) if config.task.start_from_motion else None
-    env = LocomotionEnv(
-        profile,
-        config.task,
-        num_envs=n,
-        seed=seed + rank,
-        reference=reference,
-        nthread=config.threads or None,
-        device=device,
-        starts=starts,
-    )
+    env = _training_env(store, command, config, profile, seed + rank, device)
+    reference = env.reference
     amp = amp_data(store, command, profile, run_dir) if config.task.guidance == "amp" else None
     runner, history, resumed = train_policy(
         env,
@@ -130,7 +120,7 @@ def run_train(
     )
     if rank != 0:
         raise SystemExit(0)
-    with store.draft(plan, seed=seed, device=device, force=force or resume) as draft:
+    with run.draft(seed=seed, device=device, force=force or resume) as draft:
         done = int(history[-1]["iteration"]) if history else 0
         infos = {"iterations": done, "history": history, "env": env.curriculum_state()}
         runner.save(str(draft.file("model.pt")), infos=infos)  # a checkpoint: resumable
@@ -145,15 +135,46 @@ def run_train(
                 "history": history,
                 "final": history[-1] if history else {},
                 "world_size": int(os.getenv("WORLD_SIZE", "1")),
-                "train_seconds": round(time.perf_counter() - began, 2),
+                "train_seconds": round(run.seconds, 2),
                 "run": run_name,
                 "init_from": init.ref if init is not None else None,
                 "init_env_steps": _steps(init),
                 "total_env_steps": _steps(init) + float(history[-1]["env_steps"] if history else 0),
             }
         )
-    assert draft.artifact is not None
-    return draft.artifact, draft.reused
+    return finish(draft)
+
+
+def _training_env(
+    store: ArtifactStore,
+    command: Artifact,
+    config: TrainStageConfig,
+    profile: Any,
+    seed: int,
+    device: str,
+) -> Any:
+    """The training task: its GMP reference from ``command`` (gmp guidance) and its start
+    states from the motion in ``command``'s lineage (``start_from_motion``)."""
+    from gmpctl.locomotion.env import LocomotionEnv
+    from gmpctl.locomotion.reference import reference_from_artifact
+
+    n = config.ppo.num_envs
+    reference = (
+        reference_from_artifact(store, command, n, device)
+        if config.task.guidance == "gmp"
+        else None
+    )
+    starts = start_states_of(store, command, profile) if config.task.start_from_motion else None
+    return LocomotionEnv(
+        profile,
+        config.task,
+        num_envs=n,
+        seed=seed,
+        reference=reference,
+        nthread=config.threads or None,
+        device=device,
+        starts=starts,
+    )
 
 
 def _steps(art: Artifact | None) -> float:

@@ -26,7 +26,8 @@ from gmpctl.core.errors import InputError
 from gmpctl.core.features import FeatureLayout, FloatArray
 from gmpctl.core.motion import Motion
 from gmpctl.core.motion_artifact import load_motions
-from gmpctl.core.runs import copy_tensorboard, open_run_dir
+from gmpctl.core.runner import finish, start
+from gmpctl.core.runs import copy_tensorboard
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.prior.data import PriorData, prepare
 from gmpctl.prior.figures import (
@@ -93,10 +94,6 @@ def _motions(arts: Sequence[Artifact]) -> dict[str, Motion]:
                 raise InputError(f"clip {name!r} appears in two input artifacts; expected distinct")
             motions[name] = motion
     return motions
-
-
-def _run_dir(store: ArtifactStore, folder: str, resume: bool) -> Path:
-    return open_run_dir(store.root, STAGE, folder, resume)
 
 
 def _limits(layout: FeatureLayout) -> tuple[FloatArray, FloatArray]:
@@ -169,11 +166,11 @@ def run_fit_prior(
         config=plan_config(config, data, seed),
         inputs=arts,
     )
-    found = store.existing(plan)
-    if found is not None and not force:
-        return found, True
-    began = time.perf_counter()
-    run_dir = _run_dir(store, plan.folder_name, resume)
+    run = start(store, plan, force=force, run_folder=plan.folder_name, resume=resume)
+    if isinstance(run, Artifact):
+        return run, True
+    run_dir = run.run_dir
+    assert run_dir is not None
     clips = data.normalised()
     result = train_prior(
         Windows.build(clips, config.train.window),
@@ -184,17 +181,18 @@ def run_fit_prior(
         resume=resume,
         on_epoch=on_epoch,
     )
-    train_seconds = time.perf_counter() - began
+    train_seconds = run.seconds
     kl = latent_kl(result.model, clips, device)
     prior = _prior(result.model, data, device)
     figs = generation_figures(prior, data, config.figures, seed)
-    with store.draft(plan, seed=seed, device=device, force=force) as draft:
+    with run.draft(seed=seed, device=device, force=force) as draft:
         _write_files(draft.file, prior, data, run_dir)
         draft.metrics.update(
-            _metrics(config, result.history, kl, figs, train_seconds, began, result.resumed_from)
+            _metrics(
+                config, result.history, kl, figs, train_seconds, run.began, result.resumed_from
+            )
         )
-    assert draft.artifact is not None
-    return draft.artifact, draft.reused
+    return finish(draft)
 
 
 def _prior(model: MotionCVAE, data: PriorData, device: str) -> Prior:

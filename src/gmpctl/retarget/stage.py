@@ -26,6 +26,7 @@ from gmpctl.core.hashing import canonical_json, sha256_file, sha256_text
 from gmpctl.core.motion import META_PROFILE, Motion, finite_difference_velocities
 from gmpctl.core.motion_artifact import clip_path
 from gmpctl.core.robot_profile import DEFAULT_PROFILE, RobotProfile, load_robot_profile
+from gmpctl.core.runner import finish, start
 from gmpctl.core.skeleton_profile import SkeletonProfile
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.retarget.config import SolverConfig
@@ -377,18 +378,16 @@ def run_retarget(
         stage_version=STAGE_VERSION,
         config=resolved,
     )
-    existing = None if force else store.existing(plan)
-    if existing is not None:
-        problem = strict_problem(existing.manifest.metrics) if strict else None
+    run = start(store, plan, force=force)
+    if isinstance(run, Artifact):
+        problem = strict_problem(run.manifest.metrics) if strict else None
         if problem:
-            raise InputError(f"{problem} (in the existing {existing.ref})")
-        return existing, True
-    start = time.perf_counter()
-    with store.draft(plan, seed=seed, device="cpu", force=force) as draft:
+            raise InputError(f"{problem} (in the existing {run.ref})")
+        return run, True
+    with run.draft(seed=seed, device="cpu", force=force) as draft:
         results = run_parallel(paths, config, workers, draft.path, on_clip)
-        draft.metrics.update(summary_metrics(results, time.perf_counter() - start))
+        draft.metrics.update(summary_metrics(results, run.seconds))
         problem = strict_problem(draft.metrics) if strict else None
         if problem:
             raise InputError(f"{problem}; nothing was committed")
-    assert draft.artifact is not None
-    return draft.artifact, draft.reused
+    return finish(draft)
