@@ -4,8 +4,8 @@ setting would change them).
 
 * the retarget plan of the shipped clips (default settings) has a pinned id;
 * each manifest of the shipped pretrained bundle round-trips through its stage's config
-  model to the same recorded form and hashes (with its input ids) to its id; the policy's
-  apart from the profile hash its stage records since (it was trained before);
+  model to the same recorded form and hashes (with its input ids) to its id (the policy's
+  profile hash is that of the profile it was trained with, which a later edit may change);
 * which profile edits move which ids: a reward edit keeps the motion's id and changes the
   policy's.
 """
@@ -86,9 +86,15 @@ def test_the_policy_config_round_trips(bundle: dict[str, Artifact]) -> None:
     art = bundle["policy"]
     recorded = dict(art.manifest.config)
     settings = {k: v for k, v in recorded.items() if k != "seed"}
+    settings.pop("profile_sha256", None)  # recorded, not a setting
     again = recorded_config(TrainStageConfig.model_validate(settings), recorded["seed"])
-    assert len(again.pop("profile_sha256")) == 64
-    assert again == recorded and _key(art, again) == art.manifest.id
+    assert len(again["profile_sha256"]) == 64  # today's profile's; the policy's may be older
+
+    def without_profile(config: dict[str, Any]) -> dict[str, Any]:
+        return {k: v for k, v in config.items() if k != "profile_sha256"}
+
+    assert without_profile(again) == without_profile(recorded)
+    assert _key(art, recorded) == art.manifest.id
 
 
 def test_a_reward_edit_keeps_the_motion_id_and_changes_the_policy_id(
