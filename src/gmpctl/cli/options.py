@@ -7,8 +7,8 @@ from typing import Annotated
 
 import typer
 
+from gmpctl.core.conventions import DEFAULT_PROFILE as _DEFAULT_PROFILE
 from gmpctl.core.paths import DEFAULT_STORE, STORE_ENV
-from gmpctl.core.robot_profile import DEFAULT_PROFILE as _DEFAULT_PROFILE
 
 StoreOpt = Annotated[
     Path,

@@ -25,5 +25,10 @@ BASE_VELOCITY_FRAME = "world"
 #: The rate every stage works at unless a profile says otherwise (the paper's 50 Hz).
 DEFAULT_FPS = 50.0
 
+#: ``--profile``'s default robot; stages never assume it (each takes its robot from its
+#: input's lineage). Here, not in ``robot_profile``, so the CLI reads it without loading
+#: the profile models at start-up.
+DEFAULT_PROFILE = "unitree_g1"
+
 #: Gravity along world z.
 GRAVITY = 9.81

@@ -12,6 +12,7 @@ it, e.g. for ``gmpctl --help``, stays fast; MuJoCo and pinocchio are only
 touched by :mod:`gmpctl.core.robot_model`.
 """
 
+from gmpctl.core.conventions import DEFAULT_PROFILE
 from gmpctl.core.robot_profile.loading import (
     list_robot_profiles,
     load_robot_profile,
@@ -20,7 +21,7 @@ from gmpctl.core.robot_profile.loading import (
     robots_dir,
 )
 from gmpctl.core.robot_profile.mapping import Contacts, FootContact, FootContacts, Retarget, Segment
-from gmpctl.core.robot_profile.profile import DEFAULT_PROFILE, TASK_SECTIONS, RobotProfile
+from gmpctl.core.robot_profile.profile import TASK_SECTIONS, RobotProfile
 from gmpctl.core.robot_profile.rewards import (
     GaitRewards,
     GuidanceRewards,

@@ -175,8 +175,5 @@ class RobotProfile(_Strict):
         return {"source": str(self._source) if self._source else None, **self.canonical_dict()}
 
 
-#: ``--profile``'s default; stages never assume it (each takes its robot from its lineage).
-DEFAULT_PROFILE = "unitree_g1"
-
 #: Sections only the locomotion task reads (out of the retarget stage's profile hash).
 TASK_SECTIONS = frozenset({"control", "commands", "rewards", "contacts"})
