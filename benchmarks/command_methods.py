@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from gmpctl.command.stage import preset_config, run_fit_command, training_profile
+from gmpctl.core.runner import RunOptions
 from gmpctl.core.store import ArtifactStore
 
 
@@ -27,7 +28,9 @@ def run(
 ) -> dict[str, Any]:
     overrides: dict[str, Any] = {method: {"iterations": iterations}} if iterations else {}
     config = preset_config("quick", method, training_profile(store, prior), **overrides)  # type: ignore[arg-type]
-    art, _ = run_fit_command(prior, config, store, seed=seed, name=f"bench-{method}", force=True)
+    art, _ = run_fit_command(
+        prior, config, store, opts=RunOptions(seed=seed, name=f"bench-{method}", force=True)
+    )
     m = art.manifest.metrics
     nat = m["naturalness"]
     return {

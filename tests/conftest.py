@@ -8,6 +8,7 @@ from typing import Any
 
 import pytest
 
+from gmpctl.core.runner import RunOptions
 from gmpctl.core.store import Artifact, ArtifactStore
 
 REPO = Path(__file__).resolve().parents[1]
@@ -73,7 +74,7 @@ def prior_store(tmp_path_factory: pytest.TempPathFactory) -> tuple[ArtifactStore
         train=preset_config("quick", epochs=12, model=ModelConfig(latent_dim=8, hidden=(128, 128))),
         figures=FigureConfig(rollouts=4, frames=100, edge_frames=20, divergence_starts=2),
     )
-    art, _ = run_fit_prior([], config, store, seed=0)
+    art, _ = run_fit_prior([], config, store, opts=RunOptions(seed=0))
     return store, art
 
 
@@ -90,5 +91,5 @@ def command_store(prior_store: tuple[ArtifactStore, Artifact]) -> tuple[Artifact
         backprop={"num_envs": 32, "horizon": 10, "iterations": 6, "checkpoint_every": 3},
         tracking={"rollouts": 3, "seconds": 2.0, "settle_s": 0.5},
     )
-    art, _ = run_fit_command(prior.ref, config, store, seed=0)
+    art, _ = run_fit_command(prior.ref, config, store, opts=RunOptions(seed=0))
     return store, art

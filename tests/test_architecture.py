@@ -34,19 +34,7 @@ OPEN = {"core", "metrics"}
 MAX_LINES = 400
 OVERSIZED: dict[str, int] = {}
 MAX_FUNCTION_LINES = 60
-LONG_FUNCTIONS = {
-    ("command/backprop.py", "train_backprop"): 78,
-    ("command/stage.py", "run_fit_command"): 79,
-    ("core/robot_model/index.py", "mujoco_index"): 64,
-    ("core/robot_model/mujoco_model.py", "load_mujoco_model"): 97,
-    ("core/robot_model/pinocchio.py", "load_pinocchio_model"): 70,
-    ("evaluate/stage.py", "run_eval"): 64,
-    ("locomotion/env.py", "__init__"): 81,
-    ("locomotion/env.py", "_step"): 74,
-    ("locomotion/rewards.py", "reward_terms"): 66,
-    ("locomotion/stage.py", "run_train"): 93,
-    ("play/video.py", "write_video"): 62,
-}
+LONG_FUNCTIONS: dict[tuple[str, str], int] = {}
 
 
 def _modules() -> list[Path]:

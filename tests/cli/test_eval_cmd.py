@@ -127,6 +127,29 @@ def test_bad_input_exits_2_with_one_line(root: Path, args: tuple[str, ...], need
     assert res.stdout == ""
 
 
+def test_config_file_sets_the_flags_and_flags_win(root: Path, tmp_path: Path) -> None:
+    """--config holds eval's settings; a flag given on the command line overrides it."""
+    cfg = tmp_path / "eval.toml"
+    cfg.write_text('metrics = "fid"\nreference = "motion:g1"\nclip = ["walk1"]\n')
+    res = gmpctl("eval", "motion:g1", "--config", str(cfg), "--json", store=root)
+    assert res.returncode == 0, res.stderr
+    body = one_json(res.stdout)
+    assert body["evaluated_clips"] == ["walk1"] and body["reference"] == "motion:g1@v1"
+    assert set(body["figures"]) == {"JFID", "KFID"}
+    res = gmpctl("eval", "motion:g1", "--config", str(cfg), "--clip", "walk2", "--json", store=root)
+    assert res.returncode == 0, res.stderr
+    assert one_json(res.stdout)["evaluated_clips"] == ["walk2"]
+
+
+def test_config_file_with_an_unknown_field_exits_2(root: Path, tmp_path: Path) -> None:
+    cfg = tmp_path / "eval.toml"
+    cfg.write_text("segment_secs = 3.0\n")
+    res = gmpctl("eval", "motion:g1", "-r", "motion:g1", "--config", str(cfg), store=root)
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "segment_secs" in lines[0] and str(cfg) in lines[0], res.stderr
+
+
 def test_artifact_without_motion_exits_2_with_json_error(root: Path) -> None:
     made = one_json(gmpctl("eval", "motion:g1", "-r", "motion:g1", "--json", store=root).stdout)
     res = gmpctl("eval", made["ref"], "-r", "motion:g1", "--json", store=root)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from gmpctl.core.runner import RunOptions
 from gmpctl.core.store import ArtifactStore
 
 MOCAP = Path(__file__).resolve().parents[2] / "data" / "mocap"
@@ -22,7 +23,7 @@ def test_quick_preset_tracks_the_commands(tmp_path: Path) -> None:
     store = ArtifactStore(tmp_path / "store")
     run_retarget(sorted(str(p) for p in MOCAP.glob("*.bvh")), RetargetConfig(), store, workers=2)
     prior_config = FitPriorConfig(train=prior_preset("quick"), holdout=("*FW*",))
-    run_fit_prior([], prior_config, store, seed=0)
+    run_fit_prior([], prior_config, store, opts=RunOptions(seed=0))
     began = time.perf_counter()
     art, _ = run_fit_command(None, preset_config("quick", "backprop", "unitree_g1"), store)
     assert time.perf_counter() - began < 15 * 60

@@ -8,6 +8,7 @@ import pytest
 from gmpctl.command.stage import load_command, preset_config, run_fit_command
 from gmpctl.core.errors import InputError
 from gmpctl.core.evaluable import EvalOptions, to_evaluable
+from gmpctl.core.runner import RunOptions
 from gmpctl.core.store import Artifact, ArtifactStore
 
 TINY = {
@@ -44,12 +45,12 @@ def test_rerun_reuses_and_bad_inputs_are_named(
 ) -> None:
     store, prior = prior_store
     config = preset_config("quick", "backprop", "unitree_g1", **TINY)
-    again, reused = run_fit_command(prior.ref, config, store, seed=0)
+    again, reused = run_fit_command(prior.ref, config, store, opts=RunOptions(seed=0))
     assert reused and again.manifest.id == command.manifest.id
     with pytest.raises(InputError, match="--preset"):
         preset_config("huge", "ppo", "unitree_g1")
     with pytest.raises(InputError, match="is a command artifact; expected prior"):
-        run_fit_command(command.ref, config, store, seed=0)
+        run_fit_command(command.ref, config, store, opts=RunOptions(seed=0))
 
 
 def test_loaded_encoder_generates_commanded_motion_that_eval_scores(

@@ -24,6 +24,7 @@ from gmpctl.core.evaluable import (
     to_evaluable,
 )
 from gmpctl.core.motion import Motion
+from gmpctl.core.runner import RunOptions
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.evaluate.stage import newest_evaluable, run_eval
 from helpers import write_clips
@@ -143,7 +144,7 @@ def test_registered_kind_is_evaluated_without_touching_the_metric_code(
     with pytest.raises(InputError, match="prior artifacts hold no motion"):
         run_eval(store, prior.ref, None, ["fid", "dtw"])
     register_evaluable("prior", _generated)
-    art, reused = run_eval(store, prior.ref, None, ["fid", "dtw"], seed=5)
+    art, reused = run_eval(store, prior.ref, None, ["fid", "dtw"], opts=RunOptions(seed=5))
     assert not reused and art.manifest.config["evaluated_clips"] == [
         "sample0",
         "sample1",
@@ -151,7 +152,7 @@ def test_registered_kind_is_evaluated_without_touching_the_metric_code(
     ]
     assert [i.id for i in art.manifest.inputs] == [prior.manifest.id, mocap.manifest.id]
     assert art.manifest.config["seed"] == 5
-    other_seed, _ = run_eval(store, prior.ref, None, ["fid", "dtw"], seed=6)
+    other_seed, _ = run_eval(store, prior.ref, None, ["fid", "dtw"], opts=RunOptions(seed=6))
     assert other_seed.manifest.id != art.manifest.id
 
 

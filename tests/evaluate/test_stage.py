@@ -21,6 +21,7 @@ from gmpctl.core.errors import InputError
 from gmpctl.core.heading import quat_rotate, yaw_quat
 from gmpctl.core.motion import Motion, finite_difference_velocities
 from gmpctl.core.robot_profile import load_robot_profile
+from gmpctl.core.runner import RunOptions
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.evaluate.plot import _panel_specs
 from gmpctl.evaluate.stage import (
@@ -220,7 +221,9 @@ def test_rerun_reuses_and_force_recomputes(gait_store: ArtifactStore) -> None:
     again, reused = run_eval(gait_store, "motion:g1", "motion:g1", ["fid"], sel)
     assert not reused_first and reused
     assert again.manifest.id == first.manifest.id and again.path == first.path
-    forced, reused_forced = run_eval(gait_store, "motion:g1", "motion:g1", ["fid"], sel, force=True)
+    forced, reused_forced = run_eval(
+        gait_store, "motion:g1", "motion:g1", ["fid"], sel, opts=RunOptions(force=True)
+    )
     assert not reused_forced and forced.manifest.id == first.manifest.id
     other, _ = run_eval(gait_store, "motion:g1", "motion:g1", ["fid", "dtw"], sel)
     assert other.manifest.id != first.manifest.id

@@ -12,6 +12,7 @@ from pathlib import Path
 import torch
 
 from gmpctl.core.hashing import sha256_file
+from gmpctl.core.runner import RunOptions
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.config import Randomization, TaskConfig
 from gmpctl.locomotion.stage import TrainStageConfig, run_train
@@ -40,7 +41,7 @@ def test_play_refuses_a_planted_checkpoint_and_ignores_planted_exports(
     ppo = PPOSettings(num_envs=2, steps_per_env=4, max_iterations=1, hidden=(16,))
     task = TaskConfig(randomization=Randomization.off(), start_from_motion=0.0)
     config = TrainStageConfig(task=task, ppo=ppo, threads=1)
-    policy, _ = run_train(command.ref, config, store, name="planted")
+    policy, _ = run_train(command.ref, config, store, opts=RunOptions(name="planted"))
     marker = tmp_path / "ran.txt"
     args = ("play", policy.ref, "--seconds", "0.2", "--mcap", str(tmp_path / "p.mcap"), "--json")
 

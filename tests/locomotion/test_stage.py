@@ -7,6 +7,7 @@ import shutil
 
 import torch
 
+from gmpctl.core.runner import RunOptions
 from gmpctl.core.runs import RUNS_DIR
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.config import Randomization, TaskConfig
@@ -26,18 +27,24 @@ def test_resume_continues_snapshots_and_restarts_from_an_artifact(
     command_store: tuple[ArtifactStore, Artifact],
 ) -> None:
     store, command = command_store
-    first, _ = run_train(command.ref, _config(2), store, name="resumable")
+    first, _ = run_train(command.ref, _config(2), store, opts=RunOptions(name="resumable"))
     assert first.manifest.metrics["iterations"] == 2
     # a larger budget continues the same run
-    longer, _ = run_train(command.ref, _config(3), store, name="resumable", resume=True)
+    longer, _ = run_train(
+        command.ref, _config(3), store, opts=RunOptions(name="resumable", resume=True)
+    )
     iterations = [h["iteration"] for h in longer.manifest.metrics["history"]]
     assert iterations == [1.0, 2.0, 3.0]
     # a budget at or below the checkpoint's writes it as it is (a snapshot)
-    snap, _ = run_train(command.ref, _config(1), store, name="resumable", resume=True)
+    snap, _ = run_train(
+        command.ref, _config(1), store, opts=RunOptions(name="resumable", resume=True)
+    )
     assert snap.manifest.metrics["iterations"] == 3
     # without the run folder, --resume starts from the furthest artifact of the run
     shutil.rmtree(store.root / RUNS_DIR)
-    again, _ = run_train(command.ref, _config(4), store, name="resumable", resume=True)
+    again, _ = run_train(
+        command.ref, _config(4), store, opts=RunOptions(name="resumable", resume=True)
+    )
     iterations = [h["iteration"] for h in again.manifest.metrics["history"]]
     assert iterations == [1.0, 2.0, 3.0, 4.0]
 
@@ -49,9 +56,11 @@ def test_init_from_warm_starts_a_new_run_from_a_policy(
     from gmpctl.core.checkpoint import load_checkpoint
 
     store, command = command_store
-    source, _ = run_train(command.ref, _config(2), store, name="warm-source")
-    warm, _ = run_train(command.ref, _config(1), store, name="warm", init_from=source.ref)
-    cold, _ = run_train(command.ref, _config(1), store, name="cold", seed=1)
+    source, _ = run_train(command.ref, _config(2), store, opts=RunOptions(name="warm-source"))
+    warm, _ = run_train(
+        command.ref, _config(1), store, opts=RunOptions(name="warm"), init_from=source.ref
+    )
+    cold, _ = run_train(command.ref, _config(1), store, opts=RunOptions(name="cold", seed=1))
     m = warm.manifest.metrics
     assert [i.id for i in warm.manifest.inputs] == [command.manifest.id, source.manifest.id]
     assert m["iterations"] == 1  # a new run: its own iterations
@@ -88,12 +97,14 @@ def test_a_warm_start_can_restart_the_action_noise(
     from gmpctl.core.checkpoint import load_checkpoint
 
     store, command = command_store
-    source, _ = run_train(command.ref, _config(1), store, name="std-source")
+    source, _ = run_train(command.ref, _config(1), store, opts=RunOptions(name="std-source"))
     config = _config(1)
     config = config.model_copy(
         update={"ppo": config.ppo.model_copy(update={"warm_start_std": 0.3})}
     )
-    warm, _ = run_train(command.ref, config, store, name="std-warm", init_from=source.ref)
+    warm, _ = run_train(
+        command.ref, config, store, opts=RunOptions(name="std-warm"), init_from=source.ref
+    )
     std = load_checkpoint(warm.file("model.pt"))["actor_state_dict"]["distribution.std_param"]
     assert torch.allclose(std, torch.full_like(std, 0.3), atol=0.02)  # one PPO update on
     assert warm.manifest.config["ppo"]["warm_start_std"] == 0.3

@@ -121,3 +121,27 @@ def test_play_unknown_clip_exits_2(store: ArtifactStore, tmp_path: Path) -> None
 def test_video_needs_mp4_suffix(store: ArtifactStore, tmp_path: Path) -> None:
     res = gmpctl("play", "motion:stand", "--video", str(tmp_path / "x.avi"), store=store)
     assert res.returncode == 2 and ".mp4" in res.stderr
+
+
+def test_config_file_sets_what_to_play_and_flags_win(store: ArtifactStore, tmp_path: Path) -> None:
+    cfg = tmp_path / "play.toml"
+    cfg.write_text("seconds = 0.1\nwidth = 32\nheight = 32\nvideo_fps = 50.0\n")
+    video = tmp_path / "stand.mp4"
+    args = ("play", "motion:stand", "--video", str(video), "--config", str(cfg), "--json")
+    res = gmpctl(*args, store=store)
+    assert res.returncode == 0, res.stderr
+    body = json.loads(res.stdout)
+    assert body["frames"] == 5 and body["video_frames"] == 5 == _video_frames(video)
+    res = gmpctl(*args, "--seconds", "0.06", store=store)
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["frames"] == 3
+
+
+def test_config_file_with_a_bad_value_exits_2(store: ArtifactStore, tmp_path: Path) -> None:
+    cfg = tmp_path / "play.toml"
+    cfg.write_text("width = 4\n")
+    res = gmpctl("play", "motion:stand", "--mcap", str(tmp_path / "x.mcap"), "--config", str(cfg),
+                 store=store)  # fmt: skip
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 2 and len(lines) == 1 and "width" in lines[0], res.stderr
+    assert not (tmp_path / "x.mcap").exists()

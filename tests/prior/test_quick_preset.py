@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from gmpctl.core.runner import RunOptions
 from gmpctl.core.store import ArtifactStore
 from gmpctl.prior.stage import FitPriorConfig, run_fit_prior
 from gmpctl.prior.train import preset_config
@@ -23,7 +24,7 @@ def test_quick_preset_meets_the_acceptance_figures(tmp_path: Path) -> None:
     run_retarget(files, RetargetConfig(), store, workers=2)
     config = FitPriorConfig(preset="quick", train=preset_config("quick"), holdout=("*FW*",))
     began = time.perf_counter()
-    art, _ = run_fit_prior([], config, store, seed=0)
+    art, _ = run_fit_prior([], config, store, opts=RunOptions(seed=0))
     assert time.perf_counter() - began < 600
     m = art.manifest.metrics
     gen = m["generation"]

@@ -10,6 +10,7 @@ import pytest
 from gmpctl.core.errors import InputError
 from gmpctl.core.evaluable import EvalOptions, to_evaluable
 from gmpctl.core.features import FeatureLayout
+from gmpctl.core.runner import RunOptions
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.prior.figures import FigureConfig
 from gmpctl.prior.model import ModelConfig
@@ -27,7 +28,7 @@ TINY = FitPriorConfig(
 @pytest.fixture(scope="module")
 def prior(motion_store: tuple[ArtifactStore, Artifact]) -> Artifact:
     store, _ = motion_store
-    art, reused = run_fit_prior([], TINY, store, seed=0)
+    art, reused = run_fit_prior([], TINY, store, opts=RunOptions(seed=0))
     assert not reused
     return art
 
@@ -62,11 +63,11 @@ def test_rerun_reuses_and_holdout_must_match(
     prior: Artifact, motion_store: tuple[ArtifactStore, Artifact]
 ) -> None:
     store, _ = motion_store
-    again, reused = run_fit_prior([], TINY, store, seed=0)
+    again, reused = run_fit_prior([], TINY, store, opts=RunOptions(seed=0))
     assert reused and again.manifest.id == prior.manifest.id
     bad = TINY.model_copy(update={"holdout": ("nothing*",)})
     with pytest.raises(InputError, match="--holdout"):
-        run_fit_prior([], bad, store, seed=0)
+        run_fit_prior([], bad, store, opts=RunOptions(seed=0))
 
 
 def test_loaded_prior_generates_motion_and_is_evaluable(

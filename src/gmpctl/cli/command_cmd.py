@@ -94,6 +94,7 @@ def fit_command(
     """
     from gmpctl.command import FitCommandConfig, preset_config, run_fit_command, training_profile
     from gmpctl.core.device import resolve_device
+    from gmpctl.core.runner import RunOptions
     from gmpctl.core.store import ArtifactStore
 
     out = Output(as_json)
@@ -113,11 +114,9 @@ def fit_command(
             prior,
             config,
             arts,
-            seed=seed,
-            device=resolve_device(device),
-            force=force,
-            resume=resume,
-            name=name,
+            opts=RunOptions(
+                seed=seed, device=resolve_device(device), force=force, resume=resume, name=name
+            ),
             on_iteration=on_iteration,
         )
     m: dict[str, Any] = dict(art.manifest.metrics)

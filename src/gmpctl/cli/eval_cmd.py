@@ -16,8 +16,10 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
+from gmpctl.cli.config_file import given, resolve_config
 from gmpctl.cli.options import (
     DEFAULT_STORE_PATH,
+    ConfigOpt,
     DeviceOpt,
     ForceOpt,
     JsonOpt,
@@ -233,6 +235,7 @@ def _print_many(con: Console, results: Sequence[dict[str, Any]], table: dict[str
 
 
 def eval_(
+    ctx: typer.Context,
     refs: Annotated[
         list[str] | None,
         typer.Argument(
@@ -282,6 +285,7 @@ def eval_(
             help="Eval artifact name (default: the evaluated artifact's; one REF only).",
         ),
     ] = None,
+    config_file: ConfigOpt = None,
     store: StoreOpt = DEFAULT_STORE_PATH,
     device: DeviceOpt = "cpu",
     seed: SeedOpt = 0,
@@ -327,17 +331,33 @@ def eval_(
     ("columns"; "rows", each with "ref", "eval" and the figures; "best", per figure the
     ref of the best row). Each REF at most once; --name takes one REF only.
     gmpctl eval rollout:a rollout:b --reference motion:g1
+
+    --config FILE: a TOML file of the same settings (metrics, reference, clip,
+    reference_clip, exclude_reference_clip, holdout, segment_seconds, stride_seconds),
+    under the flags given.
     """
+    from gmpctl.core.runner import RunOptions
     from gmpctl.core.store import ArtifactStore
-    from gmpctl.evaluate import ClipSelection, Protocol, run_eval
+    from gmpctl.evaluate import ClipSelection, EvalSettings, Protocol, run_eval
 
     out = Output(as_json)
     check_device_spec(device)
+    flags = {
+        "metrics": metrics,
+        "reference": reference,
+        "clip": clip,
+        "reference_clip": reference_clip,
+        "exclude_reference_clip": exclude_reference_clip,
+        "holdout": holdout,
+        "segment_seconds": segment_seconds,
+        "stride_seconds": stride_seconds,
+    }
+    settings = resolve_config(EvalSettings, config_file, given(ctx, flags), "eval")
     selection = ClipSelection(
-        clips=tuple(clip) if clip else None,
-        reference_clips=tuple(reference_clip) if reference_clip else None,
-        exclude_reference_clips=tuple(exclude_reference_clip or ()),
-        holdout=holdout,
+        clips=tuple(settings.clip) if settings.clip else None,
+        reference_clips=tuple(settings.reference_clip) if settings.reference_clip else None,
+        exclude_reference_clips=tuple(settings.exclude_reference_clip or ()),
+        holdout=settings.holdout,
     )
     artifacts = ArtifactStore(store)
     several = list(refs or ())
@@ -348,14 +368,11 @@ def eval_(
         art, reused = run_eval(
             artifacts,
             ref,
-            reference,
-            _split_metrics(metrics),
+            settings.reference,
+            _split_metrics(settings.metrics),
             selection,
-            protocol=Protocol(segment_seconds, stride_seconds),
-            name=name,
-            force=force,
-            seed=seed,
-            device=device,
+            opts=RunOptions(name=name, force=force, seed=seed, device=device),
+            protocol=Protocol(settings.segment_seconds, settings.stride_seconds),
         )
         return _payload(art, reused)
 

@@ -9,7 +9,15 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from gmpctl.cli.options import DEFAULT_STORE_PATH, DeviceOpt, JsonOpt, SeedOpt, StoreOpt
+from gmpctl.cli.config_file import given, resolve_config
+from gmpctl.cli.options import (
+    DEFAULT_STORE_PATH,
+    ConfigOpt,
+    DeviceOpt,
+    JsonOpt,
+    SeedOpt,
+    StoreOpt,
+)
 from gmpctl.cli.output import Output
 from gmpctl.core.device import check_device_spec
 from gmpctl.core.errors import InputError
@@ -20,6 +28,7 @@ if TYPE_CHECKING:
 
 
 def play(
+    ctx: typer.Context,
     ref: Annotated[str, typer.Argument(help="Artifact holding motion, e.g. motion:unitree_g1.")],
     clip: Annotated[
         str | None, typer.Option("--clip", help="Clip to play (default: the first clip).")
@@ -79,6 +88,7 @@ def play(
             "keyboard (needs a display; --command sets the starting command).",
         ),
     ] = False,
+    config_file: ConfigOpt = None,
     store: StoreOpt = DEFAULT_STORE_PATH,
     device: DeviceOpt = "cpu",
     seed: SeedOpt = 0,
@@ -98,15 +108,32 @@ def play(
     up/down change vx, left/right the yaw rate, ',' and '.' vy, space stops; a fall resets
     the robot, closing the window ends it. It excludes --video, --mcap, --schedule and
     --seconds.
+
+    --config FILE: a TOML file of what to play and how (clip, command, schedule, seconds,
+    frames, width, height, video_fps), under the flags given.
     """
     from gmpctl.core.motion import META_PROFILE
     from gmpctl.core.motionlog import write_motion
     from gmpctl.core.robot_profile import load_robot_profile
     from gmpctl.core.store import ArtifactStore
-    from gmpctl.play import PlayRequest, check_request, played
+    from gmpctl.play import PlayRequest, PlaySettings, check_request, played
 
     out = Output(as_json)
     check_device_spec(device)
+    flags = {
+        "clip": clip,
+        "command": command,
+        "schedule": schedule,
+        "seconds": seconds,
+        "frames": frames,
+        "width": width,
+        "height": height,
+        "video_fps": video_fps,
+    }
+    settings = resolve_config(PlaySettings, config_file, given(ctx, flags), "play")
+    clip, command, schedule = settings.clip, settings.command, settings.schedule
+    seconds, frames = settings.seconds, settings.frames
+    width, height, video_fps = settings.width, settings.height, settings.video_fps
     if video is not None:  # before anything imports mujoco (a policy rollout does)
         os.environ.setdefault("MUJOCO_GL", "egl")
     art = ArtifactStore(store).resolve(ref)

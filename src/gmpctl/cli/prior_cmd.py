@@ -101,6 +101,7 @@ def fit_prior(
     prior artifact; checkpoints and TensorBoard logs go to <store>/runs/fit-prior/.
     """
     from gmpctl.core.device import resolve_device
+    from gmpctl.core.runner import RunOptions
     from gmpctl.core.store import ArtifactStore
     from gmpctl.prior import FitPriorConfig, preset_config, run_fit_prior
 
@@ -119,11 +120,7 @@ def fit_prior(
             inputs or [],
             config,
             ArtifactStore(store),
-            seed=seed,
-            device=torch_device,
-            force=force,
-            resume=resume,
-            name=name,
+            opts=RunOptions(seed=seed, device=torch_device, force=force, resume=resume, name=name),
             on_epoch=on_epoch,
         )
     m: dict[str, Any] = dict(art.manifest.metrics)

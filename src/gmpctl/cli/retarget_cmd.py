@@ -105,6 +105,7 @@ def retarget(
     Levenberg-Marquardt, joint limits as hard bounds and the feet kept above the floor.
     Writes one motion artifact with an MCAP log per clip (and mirror).
     """
+    from gmpctl.core.runner import RunOptions
     from gmpctl.core.store import ArtifactStore
     from gmpctl.retarget import RetargetConfig, run_retarget
 
@@ -131,10 +132,8 @@ def retarget(
             inputs,
             cfg,
             ArtifactStore(store),
-            name=name,
+            opts=RunOptions(name=name, force=force, seed=seed),
             workers=n_workers,
-            force=force,
-            seed=seed,
             on_clip=on_clip,
             strict=strict,
         )

@@ -197,6 +197,7 @@ def train(
     from gmpctl.command import command_profile
     from gmpctl.core.commands import CommandConfig
     from gmpctl.core.device import resolve_device
+    from gmpctl.core.runner import RunOptions
     from gmpctl.core.store import ArtifactStore
     from gmpctl.locomotion import (
         TrainStageConfig,
@@ -244,11 +245,9 @@ def train(
             command,
             config,
             ArtifactStore(store),
-            seed=seed,
-            device=resolve_device(device),
-            force=force,
-            resume=resume,
-            name=name,
+            opts=RunOptions(
+                seed=seed, device=resolve_device(device), force=force, resume=resume, name=name
+            ),
             on_chunk=on_chunk,
             init_from=init_from,
         )

@@ -97,17 +97,7 @@ def train_backprop(
     encoder.train()
     while done < config.iterations:
         env.state, env.velocity = env.state.detach(), env.velocity.detach()
-        total = torch.zeros((), device=env.device)
-        for _ in range(config.horizon):
-            eps = torch.randn(env.num_envs, env.num_actions, generator=noise_gen)
-            z = encoder(env.command, env.state) + config.noise * eps.to(env.device)
-            env.advance(z)
-            loss, terms = _loss(env, z)
-            total = total + loss.mean() + config.range_weight * terms["range"].mean()
-            for k, v in terms.items():
-                sums[k] = sums.get(k, 0.0) + float(v.detach().mean())
-            env._resample()
-            env.episode_length_buf += 1
+        total = _unroll(env, encoder, config, noise_gen, sums)
         optimiser.zero_grad()
         (total / config.horizon).backward()
         torch.nn.utils.clip_grad_norm_(encoder.parameters(), config.grad_clip)
@@ -126,17 +116,53 @@ def train_backprop(
             }
             history.append(record)
             sums, began = {}, time.perf_counter()
-            torch.save(
-                {
-                    "encoder": encoder.state_dict(),
-                    "optimiser": optimiser.state_dict(),
-                    "env": env.state_dict(),
-                    "noise": noise_gen.get_state(),
-                    "iterations": done,
-                    "history": history,
-                },
-                path,
-            )
+            _save(path, encoder, optimiser, env, noise_gen, done, history)
             if on_iteration is not None:
                 on_iteration(done, record)
     return encoder.eval(), history, resumed_from
+
+
+def _unroll(
+    env: LatentEnv,
+    encoder: CommandEncoder,
+    config: BackpropConfig,
+    noise_gen: torch.Generator,
+    sums: dict[str, float],
+) -> torch.Tensor:
+    """Roll the prior ``config.horizon`` steps under the encoder's noisy latents; the summed
+    loss (differentiable through the frozen prior); ``sums`` gathers each term's mean."""
+    total = torch.zeros((), device=env.device)
+    for _ in range(config.horizon):
+        eps = torch.randn(env.num_envs, env.num_actions, generator=noise_gen)
+        z = encoder(env.command, env.state) + config.noise * eps.to(env.device)
+        env.advance(z)
+        loss, terms = _loss(env, z)
+        total = total + loss.mean() + config.range_weight * terms["range"].mean()
+        for k, v in terms.items():
+            sums[k] = sums.get(k, 0.0) + float(v.detach().mean())
+        env._resample()
+        env.episode_length_buf += 1
+    return total
+
+
+def _save(
+    path: Path,
+    encoder: CommandEncoder,
+    optimiser: torch.optim.Optimizer,
+    env: LatentEnv,
+    noise_gen: torch.Generator,
+    done: int,
+    history: list[dict[str, float]],
+) -> None:
+    """The resumable checkpoint of a backprop run."""
+    torch.save(
+        {
+            "encoder": encoder.state_dict(),
+            "optimiser": optimiser.state_dict(),
+            "env": env.state_dict(),
+            "noise": noise_gen.get_state(),
+            "iterations": done,
+            "history": history,
+        },
+        path,
+    )

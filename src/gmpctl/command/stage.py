@@ -30,7 +30,7 @@ from gmpctl.core.commands import CommandConfig
 from gmpctl.core.errors import InputError
 from gmpctl.core.features import FeatureLayout
 from gmpctl.core.motion import Motion
-from gmpctl.core.runner import finish, start
+from gmpctl.core.runner import RunOptions, finish, start
 from gmpctl.core.runs import copy_tensorboard
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.prior import Prior
@@ -140,63 +140,41 @@ def run_fit_command(
     ref: str | None,
     config: FitCommandConfig,
     store: ArtifactStore,
+    opts: RunOptions = RunOptions(),
     *,
-    seed: int = 0,
-    device: str = "cpu",
-    force: bool = False,
-    resume: bool = False,
-    name: str | None = None,
     on_iteration: IterationCallback | None = None,
 ) -> tuple[Artifact, bool]:
     """Fit the encoder; returns the artifact and whether an identical one was reused."""
     from gmpctl.prior import load_prior
 
     prior_art = input_prior(store, ref)
-    prior = load_prior(prior_art, device)
+    prior = load_prior(prior_art, opts.device)
     train_motions = training_motions(store, prior_art)
     plan = store.plan(
         kind="command",
-        name=name or prior_art.manifest.name,
+        name=opts.name or prior_art.manifest.name,
         stage=STAGE,
         stage_version=STAGE_VERSION,
-        config={**config.model_dump(mode="json"), "seed": seed},
+        config={**config.model_dump(mode="json"), "seed": opts.seed},
         inputs=[prior_art],
     )
-    run = start(store, plan, force=force, run_folder=plan.folder_name, resume=resume)
+    run = start(store, plan, force=opts.force, run_folder=plan.folder_name, resume=opts.resume)
     if isinstance(run, Artifact):
         return run, True
     run_dir = run.run_dir
     assert run_dir is not None
-    if config.method == "ppo":
-        env = make_env(prior, config, config.ppo.num_envs, seed, device)
-        encoder, history, resumed = train_ppo(
-            env,
-            config.ppo,
-            seed=seed,
-            run_dir=run_dir,
-            resume=resume,
-            device=device,
-            on_iteration=on_iteration,
-        )
-    else:
-        env = make_env(prior, config, config.backprop.num_envs, seed, device)
-        encoder, history, resumed = train_backprop(
-            env,
-            config.backprop,
-            seed=seed,
-            run_dir=run_dir,
-            resume=resume,
-            on_iteration=on_iteration,
-        )
+    encoder, history, resumed = _train(
+        prior, config, opts.seed, run_dir, opts.resume, opts.device, on_iteration
+    )
     train_seconds = run.seconds
-    encoder = encoder.to(device).eval()
-    track = tracking(prior, encoder, config.tracking, seed)
-    natural = naturalness(prior, encoder, train_motions, config.tracking, seed)
-    with run.draft(seed=seed, device=device, force=force) as draft:
+    encoder = encoder.to(opts.device).eval()
+    track = tracking(prior, encoder, config.tracking, opts.seed)
+    natural = naturalness(prior, encoder, train_motions, config.tracking, opts.seed)
+    with run.draft(seed=opts.seed, device=opts.device, force=opts.force) as draft:
         save_encoder(encoder, draft.file)
         from gmpctl.command.plot import schedule_trace, tracking_plot
 
-        trace = schedule_trace(prior, encoder, seed)
+        trace = schedule_trace(prior, encoder, opts.seed)
         tracking_plot(trace, draft.file("tracking.png"), title=f"{plan.name} ({config.method})")
         copy_tensorboard(run_dir, draft.file)
         draft.metrics.update(
@@ -215,6 +193,39 @@ def run_fit_command(
             }
         )
     return finish(draft)
+
+
+def _train(
+    prior: Prior,
+    config: FitCommandConfig,
+    seed: int,
+    run_dir: Path,
+    resume: bool,
+    device: str,
+    on_iteration: IterationCallback | None,
+) -> tuple[CommandEncoder, list[dict[str, float]], int]:
+    """Train the encoder by ``config.method``: the encoder, its history, the iteration
+    resumed from."""
+    if config.method == "ppo":
+        env = make_env(prior, config, config.ppo.num_envs, seed, device)
+        return train_ppo(
+            env,
+            config.ppo,
+            seed=seed,
+            run_dir=run_dir,
+            resume=resume,
+            device=device,
+            on_iteration=on_iteration,
+        )
+    env = make_env(prior, config, config.backprop.num_envs, seed, device)
+    return train_backprop(
+        env,
+        config.backprop,
+        seed=seed,
+        run_dir=run_dir,
+        resume=resume,
+        on_iteration=on_iteration,
+    )
 
 
 def save_encoder(encoder: CommandEncoder, file: Callable[[str], Path]) -> None:

@@ -2,13 +2,13 @@
 reuse an identical one or start a run (with its run folder for checkpoints and logs),
 then build the artifact in a draft that is committed atomically.
 
-A stage's ``run_*`` function is then::
+A stage's ``run_*(inputs, config, store, opts: RunOptions, *, on_progress=None)`` is then::
 
-    run = start(store, plan, force=force, run_folder=plan.folder_name, resume=resume)
+    run = start(store, plan, force=opts.force, run_folder=plan.folder_name, resume=opts.resume)
     if isinstance(run, Artifact):
         return run, True            # an identical artifact exists
     ...train, with run.run_dir...
-    with run.draft(seed=seed, device=device, force=force) as draft:
+    with run.draft(seed=opts.seed, device=opts.device, force=opts.force) as draft:
         ...write files into draft, metrics into draft.metrics...
     return finish(draft)
 """
@@ -23,6 +23,21 @@ from pathlib import Path
 
 from gmpctl.core.runs import open_run_dir
 from gmpctl.core.store import Artifact, ArtifactStore, Draft, Plan
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How a stage's ``run_*`` function runs, the same for every stage (what it computes
+    is its config): the seed (recorded in the artifact), the torch device, whether to
+    recompute an artifact that exists, whether to continue the run's checkpoint, and the
+    artifact's name (None: the stage's default). A stage ignores what it has no use for:
+    retargeting runs on the CPU and keeps no checkpoint."""
+
+    seed: int = 0
+    device: str = "cpu"
+    force: bool = False
+    resume: bool = False
+    name: str | None = None
 
 
 @dataclass

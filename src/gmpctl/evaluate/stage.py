@@ -35,8 +35,8 @@ from gmpctl.core.evaluable import (
 )
 from gmpctl.core.motion import META_PROFILE, META_SOURCE, Motion
 from gmpctl.core.motion_artifact import clip_files, load_motions
-from gmpctl.core.runner import finish, start
-from gmpctl.core.store import Artifact, ArtifactStore
+from gmpctl.core.runner import RunOptions, finish, start
+from gmpctl.core.store import Artifact, ArtifactStore, Draft
 from gmpctl.evaluate.plot import plot_distributions
 from gmpctl.metrics.features import check_comparable, check_same_profile
 from gmpctl.metrics.melv import DEFAULT_LIN_VEL_WEIGHT
@@ -314,30 +314,27 @@ def run_eval(
     reference_ref: str | None,
     metrics: Collection[str],
     selection: ClipSelection | None = None,
+    opts: RunOptions = RunOptions(),
     *,
     protocol: Protocol | None = None,
-    name: str | None = None,
-    force: bool = False,
-    seed: int = 0,
-    device: str = "cpu",
 ) -> tuple[Artifact, bool]:
     """Evaluate ``ref`` (newest evaluable when None) against the reference; (artifact, reused)."""
     chosen = check_metrics(metrics)
     selection = selection or ClipSelection()
     protocol = protocol or Protocol()
-    options = EvalOptions(clips=selection.clips, seed=seed, device=device)
+    options = EvalOptions(clips=selection.clips, seed=opts.seed, device=opts.device)
     inputs = _resolve(store, ref, reference_ref, selection, options)
-    config = _config(inputs, chosen, protocol, seed)
+    config = _config(inputs, chosen, protocol, opts.seed)
     plan = store.plan(
         kind="eval",
-        name=name or inputs.art.manifest.name,
+        name=opts.name or inputs.art.manifest.name,
         stage=STAGE,
         stage_version=STAGE_VERSION,
         config=config,
         inputs=[inputs.art, inputs.ref_art],
         roles=["evaluated", "reference"],
     )
-    run = start(store, plan, force=force)
+    run = start(store, plan, force=opts.force)
     if isinstance(run, Artifact):
         return run, True
     evaluated, reference = list(inputs.evaluated.values()), list(inputs.reference.values())
@@ -350,25 +347,37 @@ def run_eval(
         stride_seconds=protocol.stride_seconds,
     )
     report = _report(inputs, config, result, chosen)
-    with run.draft(seed=seed, device=device, force=force) as draft:
-        text = json.dumps(report, indent=2, allow_nan=False)
-        draft.file(REPORT_FILE).write_text(text + "\n", encoding="utf-8")
-        title = (
-            f"{inputs.art.ref}: {len(evaluated)} clip(s) vs "
-            f"{inputs.ref_art.ref}: {len(reference)} clip(s)"
-        )
-        plot_distributions(draft.file(PLOT_FILE), evaluated, reference, title)
-        draft.metrics.update(report["figures"])
-        draft.metrics.update(
-            evaluated_clips=len(evaluated),
-            reference_clips=len(reference),
-            evaluated_frames=report["evaluated"]["frames"],
-            reference_frames=report["reference"]["frames"],
-        )
-        dtw = result.get("protocol", {}).get("dtw", {})
-        if dtw:  # DTW skips reference clips shorter than a segment: say how many
-            draft.metrics.update(
-                dtw_reference_clips_used=dtw["reference_clips_used"],
-                dtw_reference_frames_skipped=dtw["reference_frames_skipped"],
-            )
+    with run.draft(seed=opts.seed, device=opts.device, force=opts.force) as draft:
+        _write(draft, inputs, report, result, evaluated, reference)
     return finish(draft)
+
+
+def _write(
+    draft: Draft,
+    inputs: _Inputs,
+    report: dict[str, Any],
+    result: dict[str, Any],
+    evaluated: list[Motion],
+    reference: list[Motion],
+) -> None:
+    """The eval artifact's report, distribution plot and metrics, into ``draft``."""
+    text = json.dumps(report, indent=2, allow_nan=False)
+    draft.file(REPORT_FILE).write_text(text + "\n", encoding="utf-8")
+    title = (
+        f"{inputs.art.ref}: {len(evaluated)} clip(s) vs "
+        f"{inputs.ref_art.ref}: {len(reference)} clip(s)"
+    )
+    plot_distributions(draft.file(PLOT_FILE), evaluated, reference, title)
+    draft.metrics.update(report["figures"])
+    draft.metrics.update(
+        evaluated_clips=len(evaluated),
+        reference_clips=len(reference),
+        evaluated_frames=report["evaluated"]["frames"],
+        reference_frames=report["reference"]["frames"],
+    )
+    dtw = result.get("protocol", {}).get("dtw", {})
+    if dtw:  # DTW skips reference clips shorter than a segment: say how many
+        draft.metrics.update(
+            dtw_reference_clips_used=dtw["reference_clips_used"],
+            dtw_reference_frames_skipped=dtw["reference_frames_skipped"],
+        )

@@ -74,11 +74,13 @@ class TaskConfig(_Model):
         "next interval).",
     )
     reanchor_error: float = Field(
-        default=2.0,
+        default=3.0,
         gt=0,
         description="drift anchor: joint-angle distance (rad, L2 over the joints) that "
         "re-anchors. At 1.0 the policy's own exploration noise crossed it: 89% of the G1's "
-        "environments re-anchored every step, i.e. the continuous anchor.",
+        "environments re-anchored every step, i.e. the continuous anchor; at 2.0 (3-5% of "
+        "steps) the reference inherited the robot's lean and its left foot touched the "
+        "floor 8% of the time; at 3.0 (0.5%) it walks as in its data.",
     )
     reanchor_every_s: float = Field(
         default=0.5,

@@ -58,7 +58,7 @@ from gmpctl.locomotion.frames import (
 )
 from gmpctl.locomotion.observations import ObsLayout, obs_layout, observe
 from gmpctl.locomotion.randomization import init_randomization, push_intervals, randomize
-from gmpctl.locomotion.reference import ReferenceGenerator, check_reference
+from gmpctl.locomotion.reference import ReferenceGenerator, advance_reference, check_reference
 from gmpctl.locomotion.reset import reset
 from gmpctl.locomotion.rewards import reward_terms
 from gmpctl.locomotion.scene import Scene, build_scene
@@ -106,6 +106,26 @@ class LocomotionEnv(VecEnv):
         self.cfg: dict[str, Any] = {"task": config.model_dump(mode="json")}
         self.generator = torch.Generator().manual_seed(seed)
         self.rng = np.random.default_rng(seed)
+        self._init_robot(profile)
+        cc = config.commands
+        self.vx_max = (
+            min(config.curriculum_vx_start, cc.vx[1]) if config.command_curriculum else cc.vx[1]
+        )
+        self._curriculum = (0.0, 0)
+        self.env_steps = 0.0
+        self.lin_kernel_sum = torch.zeros(num_envs)
+        self._init_randomization()
+        self._init_buffers(num_envs)
+        self.log_sums: dict[str, tuple[float, int]] = {}
+        self.physics_seconds = 0.0
+        """Wall time spent inside ``backend.step`` (the throughput benchmark reads it)."""
+        self._read()
+        self.reset_envs(torch.arange(num_envs))
+        self.obs_layout = self._obs_layout()
+
+    def _init_robot(self, profile: RobotProfile) -> None:
+        """The robot's constants (gains, default pose, keypoint and foot indices) as tensors."""
+        idx = self.idx
         self.action_scale = profile.control.action_scale
         f = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)  # noqa: E731
         self.q_default = f(idx.default_joints)
@@ -116,21 +136,16 @@ class LocomotionEnv(VecEnv):
         self.q_adr, self.v_adr = idx.qpos_adr, idx.dof_adr
         self.bq, self.bv = idx.base_qpos_adr, idx.base_dof_adr
         self.init_qpos = np.asarray(self.scene.model.key_qpos[0], dtype=np.float64)
-        self.cmd_scale = config.commands.scale
+        self.cmd_scale = self.config.commands.scale
         feet = (profile.feet.left, profile.feet.right)
         self.foot_key = (
             idx.keypoint_names.index(feet[0].keypoint),
             idx.keypoint_names.index(feet[1].keypoint),
         )
         self.sole = torch.tensor([f.sole_height for f in feet])
-        cc = config.commands
-        self.vx_max = (
-            min(config.curriculum_vx_start, cc.vx[1]) if config.command_curriculum else cc.vx[1]
-        )
-        self._curriculum = (0.0, 0)
-        self.env_steps = 0.0
-        self.lin_kernel_sum = torch.zeros(num_envs)
-        self._init_randomization()
+
+    def _init_buffers(self, num_envs: int) -> None:
+        """The per-environment state buffers, zeroed."""
         n, j = num_envs, self.num_actions
         z = lambda *s: torch.zeros(*s)  # noqa: E731
         self.actions, self.last_actions, self.last_last_actions = z(n, j), z(n, j), z(n, j)
@@ -141,14 +156,8 @@ class LocomotionEnv(VecEnv):
         self.to_resample = torch.zeros(n, dtype=torch.long)
         self.to_push = torch.zeros(n, dtype=torch.long)
         self.episode_length_buf = torch.zeros(n, dtype=torch.long)
-        self.prev_keypoints = z(n, len(idx.keypoint_names), 3)
+        self.prev_keypoints = z(n, len(self.idx.keypoint_names), 3)
         self.ref_next = z(n, self.reference.layout.dim) if self.reference else z(n, 0)
-        self.log_sums: dict[str, tuple[float, int]] = {}
-        self.physics_seconds = 0.0
-        """Wall time spent inside ``backend.step`` (the throughput benchmark reads it)."""
-        self._read()
-        self.reset_envs(torch.arange(n))
-        self.obs_layout = self._obs_layout()
 
     # ------------------------------------------------------------------ state
 
@@ -338,21 +347,7 @@ class LocomotionEnv(VecEnv):
         self.reset_envs(done_ids)
         self._resample_and_push()
         if self.reference is not None:
-            live = (~dones).nonzero().flatten()
-            anchor = self.config.anchor
-            if anchor in ("drift", "interval"):
-                q_ref = self.reference.raw()[live][:, self.reference.layout.slices["q"]]
-                far = (self.dof_pos[live] - q_ref).norm(dim=1) > self.config.reanchor_error
-                if anchor == "interval":
-                    every = max(1, round(self.config.reanchor_every_s / self.dt))
-                    far |= self.episode_length_buf[live] % every == 0
-                log["/reference/reanchor_rate"] = far.float().mean()
-                live_far = live[far]
-                self.reference.anchor(live_far, self.features(kv)[live_far])
-            elif anchor == "continuous":
-                self.reference.anchor(live, self.features(kv)[live])
-            # reset environments were anchored and advanced one frame in reset_envs
-            self.ref_next[live] = self.reference.advance_some(live, self.command[live])
+            advance_reference(self, dones, kv, log)
         log["/curriculum/vx_max"] = torch.tensor(self.vx_max)
         log["/curriculum/penalty_scale"] = torch.tensor(self.penalty_scale())
         for key, value in log.items():

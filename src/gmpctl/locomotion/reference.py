@@ -5,21 +5,24 @@ Every policy step the generator advances each environment's reference by one fra
 ``m_{t+1} = f_phi(f_psi(c_t, m_t), m_t)`` (normalised features). How ``m_t`` is chosen
 (:class:`~gmpctl.locomotion.config.TaskConfig.anchor`):
 
-* ``reset``: the reference rolls out from its own previous output, and at a reset is
-  re-anchored to the robot's measured state (its feature frame). The reference then stays
-  a natural motion of its own (the prior only ever sees its own kind of frames), at the
-  cost of drifting away from a robot that lags behind it;
-* ``continuous`` (the default): re-anchored to the robot's measured state every step: the
-  reference is always one natural step ahead of where the robot is, but the prior is fed
-  simulated frames, outside the data it was trained on.
+* ``drift`` (the default): the reference rolls out from its own previous output and is
+  re-anchored to the robot's measured state (its feature frame) at resets and whenever
+  the robot's joints are farther than ``reanchor_error`` from it. The reference stays a
+  natural motion of its own (the prior sees its own kind of frames) and the robot has to
+  follow it; only a robot that has fallen far behind gets a new start;
+* ``interval``: as ``drift``, and also re-anchored every ``reanchor_every_s``;
+* ``reset``: re-anchored at resets only;
+* ``continuous``: re-anchored every step: the reference is always one step ahead of
+  wherever the robot is, which pays about as well for standing as for walking.
 
-The choice matters: in 30-minute G1 runs (README) ``continuous`` reached 15 s episodes
-after about 2.2 M steps, ``reset`` 10.7 s after 3.8 M, so ``continuous`` is the default.
+The choice matters (README): under ``continuous`` every G1 variant stood; ``drift`` at
+2 rad re-anchored often enough for the reference to inherit the robot's lean and lose its
+gait, at 3 rad it keeps walking as in its data.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch
 
@@ -27,6 +30,9 @@ from gmpctl.command import CommandEncoder
 from gmpctl.core.features import MIN_STD
 from gmpctl.core.robot_profile import RobotProfile
 from gmpctl.prior import Prior
+
+if TYPE_CHECKING:
+    from gmpctl.locomotion.env import LocomotionEnv
 
 
 class ReferenceGenerator:
@@ -102,3 +108,27 @@ def check_reference(layout: Any, profile: RobotProfile) -> None:
             f"the reference motion runs at {layout.fps:g} fps; robot {profile.name!r} is "
             f"controlled at {rate:g} Hz (physics.timestep x decimation)"
         )
+
+
+def advance_reference(
+    env: LocomotionEnv, dones: torch.Tensor, kv: torch.Tensor, log: dict[str, torch.Tensor]
+) -> None:
+    """Re-anchor the live environments' reference as ``env.config.anchor`` says, then
+    advance it one frame (``kv``: the keypoint velocities; environments just reset were
+    anchored and advanced by the reset). Logs the drift and interval anchors' rate."""
+    reference = env.reference
+    assert reference is not None
+    live = (~dones).nonzero().flatten()
+    anchor = env.config.anchor
+    if anchor in ("drift", "interval"):
+        q_ref = reference.raw()[live][:, reference.layout.slices["q"]]
+        far = (env.dof_pos[live] - q_ref).norm(dim=1) > env.config.reanchor_error
+        if anchor == "interval":
+            every = max(1, round(env.config.reanchor_every_s / env.dt))
+            far |= env.episode_length_buf[live] % every == 0
+        log["/reference/reanchor_rate"] = far.float().mean()
+        live_far = live[far]
+        reference.anchor(live_far, env.features(kv)[live_far])
+    elif anchor == "continuous":
+        reference.anchor(live, env.features(kv)[live])
+    env.ref_next[live] = reference.advance_some(live, env.command[live])

@@ -30,14 +30,45 @@ PENALTIES = (
 
 def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
     """Every reward term ``(B,)``, weighted (profile ``rewards``)."""
-    rw = env.profile.rewards
-    task, reg, guid = rw.task, rw.regularization, rw.guidance
     heading = yaw(env.base_quat)
-    v_h = into_heading(env.lin_vel_w, heading)
-    w_z = env.ang_vel_w[:, 2]
-    err_lin = ((v_h[:, :2] - env.command[:, :2]) ** 2).sum(dim=1)
-    err_yaw = (w_z - env.command[:, 2]) ** 2
     contact = env.contact | env.last_contact  # legged_gym's contact filter
+    terms = _task_terms(env, heading) | _regularization_terms(env, contact)
+    scale = env.penalty_scale()
+    if scale != 1.0:
+        for key in PENALTIES:
+            terms[key] = terms[key] * scale
+    ref = env.reference.raw() if env.reference is not None else None
+    if env.gait_source is not None:
+        g = env.profile.rewards.gait
+        ref_contact, ref_height = env.gait_targets(ref)
+        terms["gait_contact"] = g.contact_match.weight * gait.contact_match(contact, ref_contact)
+        terms["gait_foot_height"] = g.foot_height.weight * gait.foot_height_kernel(
+            env.foot_heights(), ref_height, float(g.foot_height.sigma or 1.0)
+        )
+    if env.reference is not None and ref is not None:
+        terms |= _guidance_terms(env, ref, heading)
+    return terms
+
+
+def _task_terms(env: LocomotionEnv, heading: torch.Tensor) -> dict[str, torch.Tensor]:
+    """Velocity tracking; also leaves the linear kernel on ``env._lin_kernel`` (the
+    command curriculum reads it)."""
+    task = env.profile.rewards.task
+    v_h = into_heading(env.lin_vel_w, heading)
+    err_lin = ((v_h[:, :2] - env.command[:, :2]) ** 2).sum(dim=1)
+    err_yaw = (env.ang_vel_w[:, 2] - env.command[:, 2]) ** 2
+    env._lin_kernel = torch.exp(-err_lin / float(task.lin_vel_tracking.sigma or 1.0))
+    return {
+        "lin_vel_tracking": task.lin_vel_tracking.weight * env._lin_kernel,
+        "ang_vel_tracking": task.ang_vel_tracking.weight
+        * torch.exp(-err_yaw / float(task.ang_vel_tracking.sigma or 1.0)),
+    }
+
+
+def _regularization_terms(env: LocomotionEnv, contact: torch.Tensor) -> dict[str, torch.Tensor]:
+    """The paper's regularisation terms, air time and support (``contact``: filtered)."""
+    rw = env.profile.rewards
+    reg = rw.regularization
     first_contact = (env.air_time > 0) & contact & env.seen_contact
     moving = env._moving()
     air_time = env.air_time
@@ -47,12 +78,7 @@ def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
     air = (gain * first_contact).sum(dim=1) * moving
     on_floor = contact.sum(dim=1)
     support = torch.where(moving, on_floor == 1, on_floor == 2).float()
-    env._lin_kernel = torch.exp(-err_lin / float(task.lin_vel_tracking.sigma or 1.0))
-    terms = {
-        "lin_vel_tracking": task.lin_vel_tracking.weight
-        * torch.exp(-err_lin / float(task.lin_vel_tracking.sigma or 1.0)),
-        "ang_vel_tracking": task.ang_vel_tracking.weight
-        * torch.exp(-err_yaw / float(task.ang_vel_tracking.sigma or 1.0)),
+    return {
         "lin_vel_z": reg.lin_vel_z.weight * env.lin_vel_w[:, 2] ** 2,
         "ang_vel_xy": reg.ang_vel_xy.weight * (env.ang_vel_b[:, :2] ** 2).sum(dim=1),
         "orientation": reg.orientation.weight * (env.gravity_b[:, :2] ** 2).sum(dim=1),
@@ -68,29 +94,22 @@ def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
         "no_fly": reg.no_fly.weight * support,
         "self_collision": reg.self_collision.weight * env.self_contacts,
     }
-    scale = env.penalty_scale()
-    if scale != 1.0:
-        for key in PENALTIES:
-            terms[key] = terms[key] * scale
-    ref = env.reference.raw() if env.reference is not None else None
-    if env.gait_source is not None:
-        g = rw.gait
-        ref_contact, ref_height = env.gait_targets(ref)
-        terms["gait_contact"] = g.contact_match.weight * gait.contact_match(contact, ref_contact)
-        terms["gait_foot_height"] = g.foot_height.weight * gait.foot_height_kernel(
-            env.foot_heights(), ref_height, float(g.foot_height.sigma or 1.0)
+
+
+def _guidance_terms(
+    env: LocomotionEnv, ref: torch.Tensor, heading: torch.Tensor
+) -> dict[str, torch.Tensor]:
+    """GMP's r_dof and r_keypos against the reference frame ``ref`` (raw features)."""
+    guid = env.profile.rewards.guidance
+    s = env.reference.layout.slices if env.reference is not None else {}
+    terms: dict[str, torch.Tensor] = {}
+    if env.config.r_dof:
+        terms["joint_pos"] = guid.joint_pos.weight * torch.exp(
+            -(env.dof_pos - ref[:, s["q"]]).norm(dim=1) / float(guid.joint_pos.sigma or 1.0)
         )
-    if env.reference is not None and ref is not None:
-        s = env.reference.layout.slices
-        q_ref = ref[:, s["q"]]
-        p_ref = ref[:, s["p_key"]]
+    if env.config.r_keypos:
         p = into_heading(env.keypoints - env.base_pos[:, None], heading).flatten(1)
-        if env.config.r_dof:
-            terms["joint_pos"] = guid.joint_pos.weight * torch.exp(
-                -(env.dof_pos - q_ref).norm(dim=1) / float(guid.joint_pos.sigma or 1.0)
-            )
-        if env.config.r_keypos:
-            terms["keypoint_pos"] = guid.keypoint_pos.weight * torch.exp(
-                -(p - p_ref).norm(dim=1) / float(guid.keypoint_pos.sigma or 1.0)
-            )
+        terms["keypoint_pos"] = guid.keypoint_pos.weight * torch.exp(
+            -(p - ref[:, s["p_key"]]).norm(dim=1) / float(guid.keypoint_pos.sigma or 1.0)
+        )
     return terms

@@ -23,9 +23,9 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from gmpctl.core.errors import InputError
 from gmpctl.core.robot_profile import DEFAULT_PROFILE
-from gmpctl.core.runner import finish, start
+from gmpctl.core.runner import RunOptions, finish, start
 from gmpctl.core.runs import copy_tensorboard
-from gmpctl.core.store import Artifact, ArtifactStore
+from gmpctl.core.store import Artifact, ArtifactStore, Plan
 from gmpctl.locomotion.config import TaskConfig
 from gmpctl.locomotion.train import CHECKPOINT, AmpData, PPOSettings, train_policy
 
@@ -54,12 +54,8 @@ def run_train(
     ref: str | None,
     config: TrainStageConfig,
     store: ArtifactStore,
+    opts: RunOptions = RunOptions(),
     *,
-    seed: int = 0,
-    device: str = "cpu",
-    force: bool = False,
-    resume: bool = False,
-    name: str | None = None,
     on_chunk: Callable[[int, dict[str, float]], None] | None = None,
     init_from: str | None = None,
 ) -> tuple[Artifact, bool]:
@@ -72,77 +68,95 @@ def run_train(
     from gmpctl.core.robot_profile import load_robot_profile
     from gmpctl.locomotion.export import export_policy
 
-    command = input_command(store, ref)
-    init = store.resolve(init_from, "policy") if init_from else None
-    inputs = [command] if init is None else [command, init]
+    command, init, plan, run_name = _plan(store, ref, config, opts.seed, opts.name, init_from)
     rank = int(os.getenv("RANK", "0"))
-    if config.task.guidance == "amp" and int(os.getenv("WORLD_SIZE", "1")) > 1:
-        raise InputError("--guidance amp: amp-rsl-rl's runner trains on one process; drop torchrun")
-    recorded = recorded_config(config, seed)
-    artifact_name = name or f"{config.profile}-{config.task.guidance}"
-    plan = store.plan(
-        kind="policy",
-        name=artifact_name,
-        stage=STAGE,
-        stage_version=STAGE_VERSION,
-        config=recorded,
-        inputs=inputs,
-    )
-    run_name = run_folder(store, config, seed, artifact_name, inputs)
+    folder = f"{run_name}/rank{rank}"
     run = start(
-        store,
-        plan,
-        force=force,
-        reuse=not resume,
-        run_folder=f"{run_name}/rank{rank}",
-        resume=resume,
+        store, plan, force=opts.force, reuse=not opts.resume, run_folder=folder, resume=opts.resume
     )
     if isinstance(run, Artifact):
         return run, True
     run_dir = run.run_dir
     assert run_dir is not None
-    if resume and not (run_dir / CHECKPOINT).is_file():
+    if opts.resume and not (run_dir / CHECKPOINT).is_file():
         _checkpoint_from_artifact(store, run_name, run_dir / CHECKPOINT)
     profile = load_robot_profile(config.profile)
-    env = _training_env(store, command, config, profile, seed + rank, device)
-    reference = env.reference
+    env = _training_env(store, command, config, profile, opts.seed + rank, opts.device)
     amp = amp_data(store, command, profile, run_dir) if config.task.guidance == "amp" else None
     runner, history, resumed = train_policy(
         env,
         config.ppo,
-        seed=seed + rank,
+        seed=opts.seed + rank,
         run_dir=run_dir,
-        resume=resume,
-        device=device,
+        resume=opts.resume,
+        device=opts.device,
         on_chunk=on_chunk,
         amp=amp,
         init=init.file("model.pt") if init is not None else None,
     )
     if rank != 0:
         raise SystemExit(0)
-    with run.draft(seed=seed, device=device, force=force or resume) as draft:
+    with run.draft(seed=opts.seed, device=opts.device, force=opts.force or opts.resume) as draft:
         done = int(history[-1]["iteration"]) if history else 0
         infos = {"iterations": done, "history": history, "env": env.curriculum_state()}
         runner.save(str(draft.file("model.pt")), infos=infos)  # a checkpoint: resumable
-        export_policy(runner, env, draft.file, command.manifest.id if reference else None)
+        export_policy(runner, env, draft.file, command.manifest.id if env.reference else None)
         copy_tensorboard(run_dir, draft.file)
-        draft.metrics.update(
-            {
-                "guidance": config.task.guidance,
-                "iterations": int(history[-1]["iteration"]) if history else 0,
-                "resumed_from_iteration": resumed,
-                "env_steps": history[-1]["env_steps"] if history else 0,
-                "history": history,
-                "final": history[-1] if history else {},
-                "world_size": int(os.getenv("WORLD_SIZE", "1")),
-                "train_seconds": round(run.seconds, 2),
-                "run": run_name,
-                "init_from": init.ref if init is not None else None,
-                "init_env_steps": _steps(init),
-                "total_env_steps": _steps(init) + float(history[-1]["env_steps"] if history else 0),
-            }
-        )
+        draft.metrics.update(_metrics(config, history, resumed, run.seconds, run_name, init))
     return finish(draft)
+
+
+def _plan(
+    store: ArtifactStore,
+    ref: str | None,
+    config: TrainStageConfig,
+    seed: int,
+    name: str | None,
+    init_from: str | None,
+) -> tuple[Artifact, Artifact | None, Plan, str]:
+    """The command input, the warm-start policy (or None), the store's plan of the policy
+    artifact and the run folder's name."""
+    command = input_command(store, ref)
+    init = store.resolve(init_from, "policy") if init_from else None
+    inputs = [command] if init is None else [command, init]
+    if config.task.guidance == "amp" and int(os.getenv("WORLD_SIZE", "1")) > 1:
+        raise InputError("--guidance amp: amp-rsl-rl's runner trains on one process; drop torchrun")
+    artifact_name = name or f"{config.profile}-{config.task.guidance}"
+    plan = store.plan(
+        kind="policy",
+        name=artifact_name,
+        stage=STAGE,
+        stage_version=STAGE_VERSION,
+        config=recorded_config(config, seed),
+        inputs=inputs,
+    )
+    return command, init, plan, run_folder(store, config, seed, artifact_name, inputs)
+
+
+def _metrics(
+    config: TrainStageConfig,
+    history: list[dict[str, float]],
+    resumed: int,
+    seconds: float,
+    run_name: str,
+    init: Artifact | None,
+) -> dict[str, Any]:
+    """The policy artifact's metrics: the run's history and where it started from."""
+    last = history[-1] if history else {}
+    return {
+        "guidance": config.task.guidance,
+        "iterations": int(last["iteration"]) if history else 0,
+        "resumed_from_iteration": resumed,
+        "env_steps": last["env_steps"] if history else 0,
+        "history": history,
+        "final": last,
+        "world_size": int(os.getenv("WORLD_SIZE", "1")),
+        "train_seconds": round(seconds, 2),
+        "run": run_name,
+        "init_from": init.ref if init is not None else None,
+        "init_env_steps": _steps(init),
+        "total_env_steps": _steps(init) + float(last["env_steps"] if history else 0),
+    }
 
 
 def _training_env(

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -37,7 +39,6 @@ def write_video(
     number of frames written. The file is written next to ``path`` and renamed into place
     when complete.
     """
-    import imageio.v2 as imageio
     import mujoco
 
     from gmpctl.core.robot_model import load_mujoco_model, mujoco_index
@@ -51,32 +52,40 @@ def write_video(
     camera.distance, camera.elevation, camera.azimuth = distance, -12.0, azimuth
     stride = video_stride(motion.fps, fps)
     frames = range(0, motion.n_frames, stride)
+    with (
+        _atomic_mp4(path, motion.fps / stride) as writer,
+        mujoco.Renderer(model, height, width) as renderer,
+    ):
+        for f in frames:
+            data.qpos[:] = index.qpos(motion.base_pos[f], motion.base_quat[f], motion.joint_pos[f])
+            mujoco.mj_kinematics(model, data)
+            camera.lookat[:] = [motion.base_pos[f][0], motion.base_pos[f][1], 0.6]
+            renderer.update_scene(data, camera)
+            if markers is not None:
+                _draw_markers(renderer.scene, markers[f])
+            writer.append_data(renderer.render())
+            if on_frame:
+                on_frame(f)
+    return len(frames)
+
+
+@contextmanager
+def _atomic_mp4(path: Path, fps: float) -> Iterator[Any]:
+    """An imageio mp4 writer on ``path``'s ``.part.mp4`` twin, renamed to ``path`` when the
+    block completes and deleted when it raises."""
+    import imageio.v2 as imageio
+
     part = path.with_name(path.stem + ".part.mp4")
     path.parent.mkdir(parents=True, exist_ok=True)
-    writer = imageio.get_writer(
-        part, fps=motion.fps / stride, codec="libx264", quality=7, macro_block_size=8
-    )
+    writer = imageio.get_writer(part, fps=fps, codec="libx264", quality=7, macro_block_size=8)
     try:
-        with mujoco.Renderer(model, height, width) as renderer:
-            for f in frames:
-                data.qpos[:] = index.qpos(
-                    motion.base_pos[f], motion.base_quat[f], motion.joint_pos[f]
-                )
-                mujoco.mj_kinematics(model, data)
-                camera.lookat[:] = [motion.base_pos[f][0], motion.base_pos[f][1], 0.6]
-                renderer.update_scene(data, camera)
-                if markers is not None:
-                    _draw_markers(renderer.scene, markers[f])
-                writer.append_data(renderer.render())
-                if on_frame:
-                    on_frame(f)
+        yield writer
     except BaseException:
         writer.close()
         part.unlink(missing_ok=True)
         raise
     writer.close()
     os.replace(part, path)
-    return len(frames)
 
 
 def video_stride(motion_fps: float, video_fps: float) -> int:

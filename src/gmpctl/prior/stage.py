@@ -26,7 +26,7 @@ from gmpctl.core.errors import InputError
 from gmpctl.core.features import FeatureLayout, FloatArray
 from gmpctl.core.motion import Motion
 from gmpctl.core.motion_artifact import load_motions
-from gmpctl.core.runner import finish, start
+from gmpctl.core.runner import RunOptions, finish, start
 from gmpctl.core.runs import copy_tensorboard
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.prior.data import PriorData, prepare
@@ -147,12 +147,8 @@ def run_fit_prior(
     refs: Sequence[str],
     config: FitPriorConfig,
     store: ArtifactStore,
+    opts: RunOptions = RunOptions(),
     *,
-    seed: int = 0,
-    device: str = "cpu",
-    force: bool = False,
-    resume: bool = False,
-    name: str | None = None,
     on_epoch: EpochCallback | None = None,
 ) -> tuple[Artifact, bool]:
     """Fit the prior; returns the artifact and whether an identical one was reused."""
@@ -160,13 +156,13 @@ def run_fit_prior(
     data = prepare(_motions(arts), config.holdout)
     plan = store.plan(
         kind="prior",
-        name=name or data.layout.profile or "prior",
+        name=opts.name or data.layout.profile or "prior",
         stage=STAGE,
         stage_version=STAGE_VERSION,
-        config=plan_config(config, data, seed),
+        config=plan_config(config, data, opts.seed),
         inputs=arts,
     )
-    run = start(store, plan, force=force, run_folder=plan.folder_name, resume=resume)
+    run = start(store, plan, force=opts.force, run_folder=plan.folder_name, resume=opts.resume)
     if isinstance(run, Artifact):
         return run, True
     run_dir = run.run_dir
@@ -175,17 +171,17 @@ def run_fit_prior(
     result = train_prior(
         Windows.build(clips, config.train.window),
         config.train,
-        seed=seed,
-        device=device,
+        seed=opts.seed,
+        device=opts.device,
         run_dir=run_dir,
-        resume=resume,
+        resume=opts.resume,
         on_epoch=on_epoch,
     )
     train_seconds = run.seconds
-    kl = latent_kl(result.model, clips, device)
-    prior = _prior(result.model, data, device)
-    figs = generation_figures(prior, data, config.figures, seed)
-    with run.draft(seed=seed, device=device, force=force) as draft:
+    kl = latent_kl(result.model, clips, opts.device)
+    prior = _prior(result.model, data, opts.device)
+    figs = generation_figures(prior, data, config.figures, opts.seed)
+    with run.draft(seed=opts.seed, device=opts.device, force=opts.force) as draft:
         _write_files(draft.file, prior, data, run_dir)
         draft.metrics.update(
             _metrics(

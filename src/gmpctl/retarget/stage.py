@@ -26,7 +26,7 @@ from gmpctl.core.hashing import canonical_json, sha256_file, sha256_text
 from gmpctl.core.motion import META_PROFILE, Motion, finite_difference_velocities
 from gmpctl.core.motion_artifact import clip_path
 from gmpctl.core.robot_profile import DEFAULT_PROFILE, RobotProfile, load_robot_profile
-from gmpctl.core.runner import finish, start
+from gmpctl.core.runner import RunOptions, finish, start
 from gmpctl.core.skeleton_profile import SkeletonProfile
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.retarget.config import SolverConfig
@@ -356,11 +356,9 @@ def run_retarget(
     patterns: Sequence[str],
     config: RetargetConfig,
     store: ArtifactStore,
+    opts: RunOptions = RunOptions(),
     *,
-    name: str | None = None,
     workers: int = 1,
-    force: bool = False,
-    seed: int = 0,
     on_clip: Callable[[ClipResult], None] | None = None,
     strict: bool = False,
 ) -> tuple[Artifact, bool]:
@@ -373,18 +371,18 @@ def run_retarget(
     resolved = plan_config(config, paths, skeletons)
     plan = store.plan(
         kind="motion",
-        name=name or resolved["profile"],
+        name=opts.name or resolved["profile"],
         stage=STAGE,
         stage_version=STAGE_VERSION,
         config=resolved,
     )
-    run = start(store, plan, force=force)
+    run = start(store, plan, force=opts.force)
     if isinstance(run, Artifact):
         problem = strict_problem(run.manifest.metrics) if strict else None
         if problem:
             raise InputError(f"{problem} (in the existing {run.ref})")
         return run, True
-    with run.draft(seed=seed, device="cpu", force=force) as draft:
+    with run.draft(seed=opts.seed, device="cpu", force=opts.force) as draft:
         results = run_parallel(paths, config, workers, draft.path, on_clip)
         draft.metrics.update(summary_metrics(results, run.seconds))
         problem = strict_problem(draft.metrics) if strict else None

@@ -102,18 +102,7 @@ def mujoco_index(profile: RobotProfile, model: mujoco.MjModel) -> MujocoIndex:
         if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:
             act_of_joint.setdefault(int(model.actuator_trnid[a, 0]), a)
 
-    kp_bodies: list[int] = []
-    kp_local: list[FloatArray] = []
-    for name, kp in profile.keypoints.items():
-        offset = np.asarray(kp.offset, dtype=np.float64)
-        if kp.site is not None:
-            sid = _mj_id(model, obj.mjOBJ_SITE, kp.site, f"keypoints.{name}.site", profile)
-            kp_bodies.append(int(model.site_bodyid[sid]))
-            kp_local.append(model.site_pos[sid] + _rotate(model.site_quat[sid], offset))
-        else:
-            assert kp.body is not None
-            kp_bodies.append(_mj_id(model, obj.mjOBJ_BODY, kp.body, f"keypoints.{name}", profile))
-            kp_local.append(offset)
+    kp_bodies, kp_local = _keypoint_frames(profile, model)
     names = list(profile.keypoints)
     feet = profile.feet
     return MujocoIndex(
@@ -138,3 +127,25 @@ def mujoco_index(profile: RobotProfile, model: mujoco.MjModel) -> MujocoIndex:
         default_base_height=profile.default_pose.base_height,
         nq=int(model.nq),
     )
+
+
+def _keypoint_frames(
+    profile: RobotProfile, model: mujoco.MjModel
+) -> tuple[list[int], list[FloatArray]]:
+    """Each keypoint's body id and its position in that body's frame."""
+    import mujoco
+
+    obj = mujoco.mjtObj
+    kp_bodies: list[int] = []
+    kp_local: list[FloatArray] = []
+    for name, kp in profile.keypoints.items():
+        offset = np.asarray(kp.offset, dtype=np.float64)
+        if kp.site is not None:
+            sid = _mj_id(model, obj.mjOBJ_SITE, kp.site, f"keypoints.{name}.site", profile)
+            kp_bodies.append(int(model.site_bodyid[sid]))
+            kp_local.append(model.site_pos[sid] + _rotate(model.site_quat[sid], offset))
+        else:
+            assert kp.body is not None
+            kp_bodies.append(_mj_id(model, obj.mjOBJ_BODY, kp.body, f"keypoints.{name}", profile))
+            kp_local.append(offset)
+    return kp_bodies, kp_local

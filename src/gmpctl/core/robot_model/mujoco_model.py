@@ -20,6 +20,8 @@ from gmpctl.core.robot_model.index import mujoco_index
 from gmpctl.core.robot_profile import RobotProfile
 
 if TYPE_CHECKING:
+    from pathlib import Path
+
     import mujoco
 
 # ---------------------------------------------------------------------- MuJoCo
@@ -153,9 +155,37 @@ def load_mujoco_model(
     The physics timestep comes from ``profile.physics.timestep``; the model has one
     keyframe, ``default``, holding the profile's default pose.
     """
-    import mujoco
 
     xml = robot_xml_path(profile)
+    spec = _read_spec(xml, profile)
+
+    removed: set[str] = set()
+    if lock_joints:
+        for name, angle in profile.joints.locked.items():
+            _weld_joint(spec, spec.joint(name), angle, profile)
+            removed.add(name)
+    _set_actuators(spec, profile, actuators, removed)
+    if not meshes:
+        _drop_meshes(spec)
+    if scene:
+        _add_scene(spec)
+    if customize is not None:
+        customize(spec)
+    spec.add_key(name=DEFAULT_KEY)
+    try:
+        model = spec.compile()
+    except ValueError as exc:
+        raise InputError(f"{xml}: MuJoCo cannot compile the robot model: {exc}") from None
+    index = mujoco_index(profile, model)
+    model.key_qpos[0] = index.qpos()
+    return model
+
+
+def _read_spec(xml: Path, profile: RobotProfile) -> mujoco.MjSpec:
+    """The robot's MJCF as a spec, its joints checked against the profile, at the
+    profile's timestep and without the file's keyframes."""
+    import mujoco
+
     try:
         spec = mujoco.MjSpec.from_file(str(xml))
     except ValueError as exc:
@@ -164,12 +194,15 @@ def load_mujoco_model(
     spec.option.timestep = profile.physics.timestep
     for key in list(spec.keys):
         spec.delete(key)
+    return spec
 
-    removed: set[str] = set()
-    if lock_joints:
-        for name, angle in profile.joints.locked.items():
-            _weld_joint(spec, spec.joint(name), angle, profile)
-            removed.add(name)
+
+def _set_actuators(
+    spec: mujoco.MjSpec, profile: RobotProfile, actuators: ActuatorMode, removed: set[str]
+) -> None:
+    """Replace the spec's actuators as ``load_mujoco_model``'s ``actuators`` says."""
+    import mujoco
+
     for act in list(spec.actuators):
         if actuators in ("torque", "pd") or act.target in removed:
             spec.delete(act)
@@ -202,17 +235,3 @@ def load_mujoco_model(
                 ctrllimited=True,
                 ctrlrange=[-limit, limit],
             )
-    if not meshes:
-        _drop_meshes(spec)
-    if scene:
-        _add_scene(spec)
-    if customize is not None:
-        customize(spec)
-    spec.add_key(name=DEFAULT_KEY)
-    try:
-        model = spec.compile()
-    except ValueError as exc:
-        raise InputError(f"{xml}: MuJoCo cannot compile the robot model: {exc}") from None
-    index = mujoco_index(profile, model)
-    model.key_qpos[0] = index.qpos()
-    return model

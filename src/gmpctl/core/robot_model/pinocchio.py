@@ -92,27 +92,7 @@ def load_pinocchio_model(profile: RobotProfile, *, lock_joints: bool = True) -> 
     """
     import pinocchio as pin
 
-    xml = robot_xml_path(profile)
-    try:
-        model = pin.buildModelFromMJCF(str(xml))
-    except (RuntimeError, ValueError) as exc:
-        raise InputError(f"{xml}: pinocchio cannot load the MJCF: {exc}") from None
-    if model.njoints < 2 or model.joints[1].shortname() != "JointModelFreeFlyer":
-        raise InputError(
-            f"{xml}: pinocchio model has no free-flyer root (the base body needs a <freejoint/>)"
-        )
-    where = f"robot profile '{profile.name}'"
-    for name in [*profile.joints.active, *profile.joints.locked]:
-        if not model.existJointName(name):
-            raise InputError(f"{where}: joint '{name}' is not in the pinocchio model of {xml.name}")
-    if lock_joints and profile.joints.locked:
-        reference = pin.neutral(model)
-        ids = []
-        for name, value in profile.joints.locked.items():
-            jid = model.getJointId(name)
-            reference[model.joints[jid].idx_q] = value
-            ids.append(jid)
-        model = pin.buildReducedModel(model, ids, reference)
+    model = _pin_model(profile, lock_joints)
 
     def q_index(name: str) -> int:
         return int(model.joints[model.getJointId(name)].idx_q)
@@ -153,6 +133,35 @@ def load_pinocchio_model(profile: RobotProfile, *, lock_joints: bool = True) -> 
         locked_q_idx=np.array([q_index(n) for n, _ in locked], dtype=np.int64),
         locked_values=np.array([v for _, v in locked], dtype=np.float64),
     )
+
+
+def _pin_model(profile: RobotProfile, lock_joints: bool) -> Any:
+    """The profile's MJCF as a pinocchio model, its root and joints checked; with
+    ``lock_joints`` reduced at the locked angles."""
+    import pinocchio as pin
+
+    xml = robot_xml_path(profile)
+    try:
+        model = pin.buildModelFromMJCF(str(xml))
+    except (RuntimeError, ValueError) as exc:
+        raise InputError(f"{xml}: pinocchio cannot load the MJCF: {exc}") from None
+    if model.njoints < 2 or model.joints[1].shortname() != "JointModelFreeFlyer":
+        raise InputError(
+            f"{xml}: pinocchio model has no free-flyer root (the base body needs a <freejoint/>)"
+        )
+    where = f"robot profile '{profile.name}'"
+    for name in [*profile.joints.active, *profile.joints.locked]:
+        if not model.existJointName(name):
+            raise InputError(f"{where}: joint '{name}' is not in the pinocchio model of {xml.name}")
+    if lock_joints and profile.joints.locked:
+        reference = pin.neutral(model)
+        ids = []
+        for name, value in profile.joints.locked.items():
+            jid = model.getJointId(name)
+            reference[model.joints[jid].idx_q] = value
+            ids.append(jid)
+        model = pin.buildReducedModel(model, ids, reference)
+    return model
 
 
 _LIMITS: dict[str, tuple[FloatArray, FloatArray]] = {}
