@@ -49,7 +49,7 @@ gmpctl play command:unitree_g1 --schedule '0:0,0,0; 2:1.0,0,0; 6:1.0,0,0.3; 9:0,
   --seconds 11 --video out/command_schedule.mp4 --mcap out/command_schedule.mcap
 gmpctl play policy:unitree_g1-gmp --schedule '0:0; 1:0.5; 2:1.0; 3:1.5' --seconds 4 \
   --video out/policy_rollout.mp4 --plot out/policy_velocity_tracking.png
-echo "== the pretrained run (pretrained/, 33.2 M steps on this project's 2-core CPU; it moves forward with a shuffle, not yet a natural walk): import, roll out"
+echo "== the pretrained run (pretrained/, 40.0 M steps on this project's 2-core CPU; it moves forward with a shuffle, not yet a natural walk): import, roll out"
 # its own store: the demo's prior and encoder above have the same ids as the bundled ones
 # (same stages and configs) but not necessarily the same bytes (another machine)
 PRETRAINED="${STORE}-pretrained"
