@@ -14,9 +14,8 @@ import torch
 from gmpctl.core.evaluable import (
     EvalOptions,
     EvaluableMotion,
-    lineage_motion,
+    generated_motion,
     register_evaluable,
-    select_names,
 )
 from gmpctl.core.features import features_to_motion
 from gmpctl.core.motion import Motion
@@ -78,15 +77,9 @@ def command_motion(store: ArtifactStore, art: Artifact, options: EvalOptions) ->
         )
         motions += gen
         names += [f"v{speed:g}_sample{i}" for i in range(len(gen))]
-    keep = set(select_names(names, options.clips, art.ref))
     speeds = ", ".join(f"{v:g}" for v in PAPER_SPEEDS)
-    pairs = [(n, m) for n, m in zip(names, motions, strict=True) if n in keep]
-    return EvaluableMotion(
-        motions=[m for _, m in pairs],
-        names=[n for n, _ in pairs],
-        reference=lineage_motion(store, art),
-        label=f"{art.ref} ({len(pairs)} generated clip(s) at {speeds} m/s)",
-    )
+    named = list(zip(names, motions, strict=True))
+    return generated_motion(store, art, options, named, f"generated clip(s) at {speeds} m/s")
 
 
 register_evaluable("command", command_motion)

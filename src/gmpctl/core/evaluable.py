@@ -189,6 +189,27 @@ def select_names(
     return [n for n in names if any(fnmatch.fnmatchcase(n, p) for p in patterns)]
 
 
+def generated_motion(
+    store: ArtifactStore,
+    art: Artifact,
+    options: EvalOptions,
+    named: Sequence[tuple[str, Motion]],
+    what: str,
+) -> EvaluableMotion:
+    """The hook result of a kind that generates its motion (a prior's samples, a command
+    encoder's references, a policy's rollouts): ``named`` (name, motion) pairs, those
+    ``options.clips`` selects, scored against the motion in ``art``'s lineage; the label
+    reads ``"<ref> (<n> <what>)"``."""
+    keep = set(select_names([n for n, _ in named], options.clips, art.ref))
+    pairs = [(n, m) for n, m in named if n in keep]
+    return EvaluableMotion(
+        motions=[m for _, m in pairs],
+        names=[n for n, _ in pairs],
+        reference=lineage_motion(store, art),
+        label=f"{art.ref} ({len(pairs)} {what})",
+    )
+
+
 def clip_layout_motion(
     store: ArtifactStore, art: Artifact, options: EvalOptions
 ) -> EvaluableMotion:

@@ -11,9 +11,8 @@ from gmpctl.core.errors import InputError
 from gmpctl.core.evaluable import (
     EvalOptions,
     EvaluableMotion,
-    lineage_motion,
+    generated_motion,
     register_evaluable,
-    select_names,
 )
 from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.metrics.suite import PAPER_EPISODE_SECONDS, PAPER_SPEEDS
@@ -39,15 +38,9 @@ def policy_motion(store: ArtifactStore, art: Artifact, options: EvalOptions) -> 
         f"v{r.motion.command[0, 0]:g}_rollout{i}" if r.motion.command is not None else f"r{i}"
         for i, r in enumerate(recordings)
     ]
-    keep = set(select_names(names, options.clips, art.ref))
-    pairs = [(n, r.motion) for n, r in zip(names, recordings, strict=True) if n in keep]
     falls = sum(r.fell for r in recordings)
-    return EvaluableMotion(
-        motions=[m for _, m in pairs],
-        names=[n for n, _ in pairs],
-        reference=lineage_motion(store, art),
-        label=f"{art.ref} ({len(pairs)} rollout(s), {falls} fell)",
-    )
+    named = [(n, r.motion) for n, r in zip(names, recordings, strict=True)]
+    return generated_motion(store, art, options, named, f"rollout(s), {falls} fell")
 
 
 register_evaluable("policy", policy_motion)

@@ -7,9 +7,8 @@ from __future__ import annotations
 from gmpctl.core.evaluable import (
     EvalOptions,
     EvaluableMotion,
-    lineage_motion,
+    generated_motion,
     register_evaluable,
-    select_names,
 )
 from gmpctl.core.motion import Motion
 from gmpctl.core.store import Artifact, ArtifactStore
@@ -36,15 +35,8 @@ def prior_motion(store: ArtifactStore, art: Artifact, options: EvalOptions) -> E
     motions = generate_motions(
         art, n=EVAL_ROLLOUTS, frames=FigureConfig().frames, seed=options.seed, device=options.device
     )
-    names = [f"sample{i}" for i in range(len(motions))]
-    keep = set(select_names(names, options.clips, art.ref))
-    pairs = [(n, m) for n, m in zip(names, motions, strict=True) if n in keep]
-    return EvaluableMotion(
-        motions=[m for _, m in pairs],
-        names=[n for n, _ in pairs],
-        reference=lineage_motion(store, art),
-        label=f"{art.ref} ({len(pairs)} generated clip(s))",
-    )
+    named = [(f"sample{i}", m) for i, m in enumerate(motions)]
+    return generated_motion(store, art, options, named, "generated clip(s)")
 
 
 register_evaluable("prior", prior_motion)
