@@ -21,13 +21,13 @@ from gmpctl.cli.options import (
     SeedOpt,
     StoreOpt,
     TorchThreadsOpt,
+    input_ref,
     set_torch_threads,
 )
 from gmpctl.cli.output import Output, artifact_result
 from gmpctl.cli.progress import progress
 from gmpctl.core.device import check_device_spec
 from gmpctl.core.errors import InputError
-from gmpctl.core.refs import REF_HELP
 
 _METHODS = ("backprop", "ppo")
 
@@ -53,14 +53,7 @@ def _table(m: dict[str, Any]) -> Table:
 
 
 def fit_command(
-    prior: Annotated[
-        str | None,
-        typer.Argument(
-            help=f"Prior artifact to steer (default: the newest): {REF_HELP}.",
-            metavar="[REF]",
-            show_default=False,
-        ),
-    ] = None,
+    prior: Annotated[str | None, input_ref("Prior artifact to steer")] = None,
     preset: PresetOpt = "quick",
     method: Annotated[
         str,

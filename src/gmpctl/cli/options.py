@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
 from gmpctl.core.conventions import DEFAULT_PROFILE as _DEFAULT_PROFILE
 from gmpctl.core.paths import DEFAULT_STORE, STORE_ENV
+from gmpctl.core.refs import REF_HELP
 
 StoreOpt = Annotated[
     Path,
@@ -72,3 +73,11 @@ ConfigOpt = Annotated[
         "defaults and the preset, under the flags given.",
     ),
 ]
+
+
+def input_ref(what: str, metavar: str = "[REF]") -> Any:
+    """The typer argument of a stage's input artifact(s), the newest when none is given:
+    ``what`` says which artifact (e.g. "Prior artifact to steer")."""
+    return typer.Argument(
+        help=f"{what} (default: the newest): {REF_HELP}.", metavar=metavar, show_default=False
+    )

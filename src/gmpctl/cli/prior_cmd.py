@@ -21,12 +21,12 @@ from gmpctl.cli.options import (
     SeedOpt,
     StoreOpt,
     TorchThreadsOpt,
+    input_ref,
     set_torch_threads,
 )
 from gmpctl.cli.output import Output, artifact_result
 from gmpctl.cli.progress import progress
 from gmpctl.core.device import check_device_spec
-from gmpctl.core.refs import REF_HELP
 
 
 def _figure_rows(m: dict[str, Any]) -> list[tuple[str, str]]:
@@ -62,14 +62,7 @@ def _table(m: dict[str, Any]) -> Table:
 
 
 def fit_prior(
-    inputs: Annotated[
-        list[str] | None,
-        typer.Argument(
-            help=f"Motion artifacts to fit on (default: the newest): {REF_HELP}.",
-            metavar="[REF]...",
-            show_default=False,
-        ),
-    ] = None,
+    inputs: Annotated[list[str] | None, input_ref("Motion artifacts to fit on", "[REF]...")] = None,
     preset: PresetOpt = "quick",
     epochs: Annotated[
         int | None, typer.Option("--epochs", min=1, help="Override the preset's epochs.")

@@ -19,12 +19,12 @@ from gmpctl.cli.options import (
     NameOpt,
     SeedOpt,
     StoreOpt,
+    input_ref,
 )
 from gmpctl.cli.output import Output, artifact_result
 from gmpctl.cli.progress import progress
 from gmpctl.core.device import check_device_spec
 from gmpctl.core.errors import InputError
-from gmpctl.core.refs import REF_HELP
 
 _GUIDANCE = ("gmp", "none", "amp", "clock")
 _ANCHORS = ("drift", "reset", "continuous", "interval")
@@ -33,12 +33,7 @@ _ANCHORS = ("drift", "reset", "continuous", "interval")
 def train(
     ctx: typer.Context,
     command: Annotated[
-        str | None,
-        typer.Argument(
-            help=f"Command artifact giving the reference motion (default: the newest): {REF_HELP}.",
-            metavar="[REF]",
-            show_default=False,
-        ),
+        str | None, input_ref("Command artifact giving the reference motion")
     ] = None,
     guidance: Annotated[
         str,
