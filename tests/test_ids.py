@@ -23,7 +23,8 @@ from gmpctl.core.store import Artifact, ArtifactStore
 
 REPO = Path(__file__).resolve().parents[1]
 BUNDLE = REPO / "pretrained" / "g1-gmp-walk.tar.xz"
-PINNED_MOTION_ID = "2b62e1411e47c4ed9cc5d7f110e6658ff9455ac4b84dfc17a1ffe8149c0c535b"
+# Moved on purpose by the rolling feet (solver.rolling_foot_rise, 2026-12-17; was 2b62e141...).
+PINNED_MOTION_ID = "1855c44c34e68e070c27892b2060246dcaf3324b35a4ea0e710063a35b47a613"
 
 
 @pytest.fixture(scope="module")

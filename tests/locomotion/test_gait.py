@@ -63,3 +63,17 @@ def test_match_and_height_kernels() -> None:
     h = torch.tensor([[0.05, 0.0]])
     k = gait.foot_height_kernel(h, torch.zeros(1, 2), 0.0025)
     assert k.item() == pytest.approx(math.exp(-1.0), rel=1e-5)
+
+
+def test_timing_mismatch_counts_out_of_phase_events_only() -> None:
+    # per environment (rows): left foot, right foot
+    last = torch.tensor([[True, True], [True, False], [False, False], [False, True]])
+    now = torch.tensor([[False, True], [False, True], [True, True], [True, True]])
+    target = torch.tensor([[True, True], [False, False], [True, False], [True, True]])
+    seen = torch.tensor([[True, True], [True, True], [True, False], [True, True]])
+    m = gait.timing_mismatch(now, last, target, seen)
+    # 0: left lifts off while its gait foot stands (1); right stays down (0)
+    # 1: left lifts off while the gait's swings (0); right touches down while it swings (1)
+    # 2: left touches down in stance (0); right's first landing since reset (not seen: 0)
+    # 3: left touches down in stance (0), right stays down (0)
+    assert m.tolist() == [1.0, 1.0, 0.0, 0.0]

@@ -307,6 +307,26 @@ def test_gait_terms_pay_for_stepping_with_the_clock(scene: Scene) -> None:
     assert obs.shape[1] == sum(size for _, size in env.obs_layout.policy)
 
 
+def test_gait_timing_costs_a_tap_while_the_clock_stands(scene: Scene) -> None:
+    env = make(scene, guidance="clock")
+    place(env, *standing(env))
+    env.command[:] = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    env.seen_contact[:] = True
+    # t = 0.4 s: left at phase 0.5 (stance), right at 0.0 (stance)
+    env.episode_length_buf[:] = 19
+    env.last_filtered_contact = torch.ones(2, 2, dtype=torch.bool)
+    # env 0 lifts its left foot (raw and filtered contact off); env 1 keeps both down
+    env.contact = torch.tensor([[False, True], [True, True]])
+    env.last_contact = env.contact.clone()
+    t = env.rewards()
+    w = PROFILE.rewards.gait.timing.weight
+    assert w < 0
+    assert t["gait_timing"].tolist() == pytest.approx([w, 0.0])
+    # t = 0.6 s: left at phase 0.75 (swing): the same lift-off is in phase and costs nothing
+    env.episode_length_buf[:] = 29
+    assert env.rewards()["gait_timing"].tolist() == pytest.approx([0.0, 0.0])
+
+
 def test_curriculum_widens_the_forward_range_when_tracking_is_good(scene: Scene) -> None:
     env = make(scene, curriculum_vx_start=0.5)
     assert env.vx_max == 0.5 and env.commands_now().vx == (0.0, 0.5)

@@ -152,6 +152,7 @@ class LocomotionEnv(VecEnv):
         self.last_dof_vel = z(n, j)
         self.air_time, self.last_contact = z(n, 2), torch.zeros(n, 2, dtype=torch.bool)
         self.seen_contact = torch.zeros(n, 2, dtype=torch.bool)
+        self.last_filtered_contact = torch.zeros(n, 2, dtype=torch.bool)
         self.command = z(n, 3)
         self.to_resample = torch.zeros(n, dtype=torch.long)
         self.to_push = torch.zeros(n, dtype=torch.long)
@@ -315,6 +316,7 @@ class LocomotionEnv(VecEnv):
         self.seen_contact |= filtered
         self.air_time *= ~filtered
         self.last_contact = self.contact
+        self.last_filtered_contact = filtered
         up_z = -self.gravity_b[:, 2]
         fell = (
             (self.base_pos[:, 2] < self.config.min_base_height)

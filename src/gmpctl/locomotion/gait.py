@@ -80,6 +80,24 @@ def contact_match(contact: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     return (contact == target).float().mean(dim=1)
 
 
+def timing_mismatch(
+    contact: torch.Tensor, last_contact: torch.Tensor, target: torch.Tensor, seen: torch.Tensor
+) -> torch.Tensor:
+    """``(B,)`` number of the feet's contact events out of the gait's phase: a lift-off
+    (``last_contact`` and not ``contact``) while the gait's foot is in stance, or a
+    touch-down while it swings. Touch-downs of feet not yet ``seen`` on the floor since
+    the reset (a reset's first landing) do not count.
+
+    Per-frame agreement (:func:`contact_match`) is half earned by a shuffle that taps its
+    feet five times a second under a gait that steps once; this counts each out-of-phase
+    tap. Events that come after the gait's own (a lagging copy of its timing) cost
+    nothing; early ones do.
+    """
+    lift_off = last_contact & ~contact & target
+    touch_down = ~last_contact & contact & seen & ~target
+    return (lift_off | touch_down).float().sum(dim=1)
+
+
 def foot_height_kernel(height: torch.Tensor, target: torch.Tensor, sigma: float) -> torch.Tensor:
     """``(B,)`` exp(-sum_f (h_f - h_ref_f)^2 / sigma)."""
     return torch.exp(-((height - target) ** 2).sum(dim=1) / sigma)

@@ -58,6 +58,7 @@ def reset(env: LocomotionEnv, ids: torch.Tensor) -> None:
     ):
         buf[ids] = 0.0
     env.last_contact[ids] = env.contact[ids]
+    env.last_filtered_contact[ids] = env.contact[ids]
     env.seen_contact[ids] = False
     env.episode_length_buf[ids] = 0
     env.lin_kernel_sum[ids] = 0.0

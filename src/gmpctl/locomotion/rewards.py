@@ -45,6 +45,10 @@ def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
         terms["gait_foot_height"] = g.foot_height.weight * gait.foot_height_kernel(
             env.foot_heights(), ref_height, float(g.foot_height.sigma or 1.0)
         )
+        if g.timing.weight != 0.0:
+            terms["gait_timing"] = g.timing.weight * gait.timing_mismatch(
+                contact, env.last_filtered_contact, ref_contact, env.seen_contact
+            )
     if env.reference is not None and ref is not None:
         terms |= _guidance_terms(env, ref, heading)
     return terms

@@ -68,6 +68,16 @@ class SolverConfig(BaseModel):
         "z - sole_height only (a pitched human foot then drives the robot's toe or heel "
         "into the floor, against the penetration penalty).",
     )
+    rolling_foot_rise: float = Field(
+        default=0.005,
+        ge=0,
+        description="Rolling feet: while the human foot is in contact, its heel (ankle) or toe "
+        "risen more than this (m, scaled) above its flat-foot height frees that end's sole "
+        "points, so the robot's heel lifts in heel-off and its toe stays up at heel strike "
+        "(the foot segment's direction pitches it); the foot keypoint's height, velocity and "
+        "footprint terms then hold only while the foot is flat. 0: every contact foot lies "
+        "flat until it leaves the floor (gmpctl <= 0.x: the heel lifted 5-10 frames late).",
+    )
     foot_height_weight: float = Field(
         default=1.0,
         ge=0,

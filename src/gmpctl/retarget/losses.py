@@ -178,10 +178,11 @@ def sole_height_residual(
     contact: BoolArray,
     weight: FloatArray,
 ) -> FrameResidual:
-    """sqrt(w_p) * (z - radius) of each sole point of a foot in contact: rows (T, P).
+    """sqrt(w_p) * (z - radius) of each sole point in contact: rows (T, P).
 
-    ``points`` (T, P, 3), ``foot`` (P,) foot of each point, ``contact`` (T, F),
-    ``weight`` (P,): a flat foot on the floor has every residual zero.
+    ``points`` (T, P, 3), ``foot`` (P,) the column of ``contact`` (T, C) of each point
+    (its foot's, or its own), ``weight`` (P,): a flat foot on the floor has every residual
+    zero.
     """
     scale = np.sqrt(weight) * contact[:, foot].astype(np.float64)
     r = scale * (points[..., 2] - radius)

@@ -130,6 +130,7 @@ def _robot(config: RetargetConfig) -> tuple[RobotProfile, Any]:
 
 def _solve(human: HumanMotion, config: RetargetConfig, extra: dict[str, Any]) -> ClipResult:
     from gmpctl.retarget.gates import flags
+    from gmpctl.retarget.preprocess.contacts import rolling_phases
     from gmpctl.retarget.quality import quality_figures
     from gmpctl.retarget.solver import retarget_clip
 
@@ -137,7 +138,10 @@ def _solve(human: HumanMotion, config: RetargetConfig, extra: dict[str, Any]) ->
     start = time.perf_counter()
     traj = retarget_clip(human, robot, config.solver)
     seconds = time.perf_counter() - start
-    quality = {**quality_figures(human, traj, profile), **extra}
+    rolling = rolling_phases(
+        human.positions, human.joints, human.contacts, config.solver.rolling_foot_rise
+    )
+    quality = {**quality_figures(human, traj, profile, rolling), **extra}
     quality["solver"] = dataclasses.asdict(traj.stats)
     quality["flags"] = flags(quality)
     motion = _motion(human, traj, profile, human.source)

@@ -92,6 +92,12 @@ class GaitRewards(_Strict):
         description="exp(-sum_f (h_f - h_ref_f)^2 / sigma): sole heights above the floor "
         "against the gait's (m^2).",
     )
+    timing: RewardTerm = Field(
+        default=RewardTerm(weight=0.0),
+        description="Per contact event out of the gait's phase (a lift-off while the gait's "
+        "foot is in stance, a touch-down while it swings; contact-filtered): a penalty "
+        "(negative weight).",
+    )
 
 
 class GuidanceRewards(_Strict):

@@ -86,3 +86,43 @@ def rest_speeds(points: FloatArray, fps: float) -> FloatArray:
     forward = np.concatenate([step, step[-1:]])
     result: FloatArray = np.minimum(backward, forward)
     return result
+
+
+# --------------------------------------------------------------------------- phases
+
+
+def raised_in_contact(
+    z: FloatArray, contact: BoolArray, rise: float, min_frames: int = 2
+) -> BoolArray:
+    """(T, F) frames of contact where the point (``z`` (T, F), e.g. the ankle: the heel)
+    is more than ``rise`` m above its flat-foot height, the 25th percentile of its height
+    over the foot's contact frames: the heel-off phase of a rolling foot (heel up, toe
+    down) for the ankle, heel strike (toe still up) for the toe. Runs shorter than
+    ``min_frames`` are dropped; ``rise <= 0`` gives no such frames."""
+    out = np.zeros(contact.shape, dtype=np.bool_)
+    if rise <= 0:
+        return out
+    for f in range(contact.shape[1]):
+        c = contact[:, f]
+        if not c.any():
+            continue
+        level = float(np.percentile(z[c, f], 25.0))
+        raised = c & (z[:, f] > level + rise)
+        out[:, f] = clean_runs(raised, min_frames, 1)
+    return out
+
+
+def rolling_phases(
+    positions: FloatArray, joints: tuple[str, ...], contact: BoolArray, rise: float
+) -> tuple[BoolArray, BoolArray]:
+    """(T, F) heel-up (heel-off) and toe-up (heel strike) frames of contact, from the
+    ankle and toe joints of ``positions`` (T, S, 3); none if the skeleton lacks them."""
+    ends = []
+    for end in ("ankle", "toe"):
+        names = [f"{side}_{end}" for side in ("left", "right")]
+        if any(n not in joints for n in names):
+            ends.append(np.zeros(contact.shape, dtype=np.bool_))
+            continue
+        z = positions[:, [joints.index(n) for n in names], 2]
+        ends.append(raised_in_contact(z, contact, rise))
+    return ends[0], ends[1]

@@ -17,6 +17,7 @@ PAPER_TERMS = {
     "vec": "L_vec",
     "foot_height": "L_foot",
     "foot_velocity": "L_foot",
+    "sole_velocity": "L_foot",
     "smooth": "L_smo",
     "smooth_orientation": "L_smo",
 }

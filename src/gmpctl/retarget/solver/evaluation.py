@@ -52,6 +52,10 @@ class Evaluation:
     feet_jac: FloatArray | None
     """(T, 2, 3, n) their Jacobians."""
     system: _System | None
+    soles: FloatArray | None = None
+    """(T, Ps, 3) the sole points (whose velocity pins a rolling foot's pivot)."""
+    soles_jac: FloatArray | None = None
+    """(T, Ps, 3, n) their Jacobians."""
 
     @property
     def costs(self) -> dict[str, float]:
@@ -85,9 +89,13 @@ class _Accumulator:
     feet: FloatArray
     feet_jac: FloatArray | None
     system: _System | None
+    soles: FloatArray
+    soles_jac: FloatArray | None
 
     @classmethod
-    def empty(cls, n_frames: int, n_geo: int, n_dof: int, jacobian: bool) -> _Accumulator:
+    def empty(
+        cls, n_frames: int, n_geo: int, n_sole: int, n_dof: int, jacobian: bool
+    ) -> _Accumulator:
         return cls(
             frame_costs={},
             clip_costs={},
@@ -96,6 +104,8 @@ class _Accumulator:
             feet=np.empty((n_frames, 2, 3)),
             feet_jac=np.empty((n_frames, 2, 3, n_dof)) if jacobian else None,
             system=_System.zeros(n_frames, n_dof) if jacobian else None,
+            soles=np.empty((n_frames, n_sole, 3)),
+            soles_jac=np.empty((n_frames, n_sole, 3, n_dof)) if jacobian else None,
         )
 
     def add(self, name: str, res: Residual, frames: slice = slice(None)) -> None:
@@ -116,6 +126,8 @@ class _Accumulator:
             self.feet,
             self.feet_jac,
             self.system,
+            self.soles,
+            self.soles_jac,
         )
 
 
@@ -134,7 +146,9 @@ class _Evaluator:
     def __call__(self, pose: Pose, jacobian: bool, coupled: bool) -> Evaluation:
         """All terms at ``pose`` (``coupled``: with foot velocity and smoothness)."""
         pb, cfg = self.problem, self.problem.config
-        acc = _Accumulator.empty(pb.n_frames, pb.geometry.radius.size, pb.n_dof, jacobian)
+        acc = _Accumulator.empty(
+            pb.n_frames, pb.geometry.radius.size, pb.sole.size, pb.n_dof, jacobian
+        )
         step = max(cfg.chunk_frames, 1)
         for start in range(0, pb.n_frames, step):
             stop = min(start + step, pb.n_frames)
@@ -169,18 +183,24 @@ class _Evaluator:
             acc.add(name, res, own)
         acc.gaps[own] = vals[:m, pb.foot_points, 2] - pb.geometry.radius - cfg.penetration_margin
         acc.feet[own] = vals[:m, pb.feet]
+        soles = vals[:, pb.foot_points][:, pb.sole]
+        acc.soles[own] = soles[:m]
+        sole_jac = None if jac is None else jac[:, pb.foot_points][:, pb.sole]
         if acc.gap_jac is not None and acc.feet_jac is not None and jac is not None:
             acc.gap_jac[own] = jac[:m, pb.foot_points, 2]
             acc.feet_jac[own] = jac[:m, pb.feet]
-        pair = None
+        if acc.soles_jac is not None and sole_jac is not None:
+            acc.soles_jac[own] = sole_jac[:m]
+        pairs: list[PairResidual] = []
         if coupled and reach - start > 1:
-            pair = self._foot_velocity(
-                vals[:, pb.feet], None if jac is None else jac[:, pb.feet], start, reach
-            )
-            acc.add("foot_velocity", pair)
+            feet_jac = None if jac is None else jac[:, pb.feet]
+            pairs.append(self._foot_velocity(vals[:, pb.feet], feet_jac, start, reach))
+            acc.add("foot_velocity", pairs[-1])
+            pairs.append(self._sole_velocity(soles, sole_jac, start, reach))
+            acc.add("sole_velocity", pairs[-1])
         if acc.system is not None:
             acc.system.window(start, stop).add_frames(list(terms.values()))
-            if pair is not None:
+            for pair in pairs:
                 acc.system.window(start, reach).add_pair(pair)
 
     def _foot_velocity(
@@ -190,6 +210,17 @@ class _Evaluator:
         return foot_velocity_residual(
             feet, jac, pb.contacts[start:stop], pb.fps, cfg.beta * cfg.foot_velocity_weight
         )
+
+    def _sole_velocity(
+        self, soles: FloatArray, jac: FloatArray | None, start: int, stop: int
+    ) -> PairResidual:
+        """The sole points' velocity between frames where both touch: pins
+        the pivot of a rolling foot (the toe in heel-off, the heel at heel strike); the
+        foot's weight split over its sole points."""
+        pb, cfg = self.problem, self.problem.config
+        per_foot = np.bincount(pb.geometry.foot[pb.sole], minlength=2).max()
+        weight = cfg.beta * cfg.foot_velocity_weight / max(int(per_foot), 1)
+        return foot_velocity_residual(soles, jac, pb.sole_contacts[start:stop], pb.fps, weight)
 
     def add_coupling(self, ev: Evaluation, pose: Pose) -> Evaluation:
         """``ev`` (a per-frame evaluation at ``pose``, consumed) with the coupled terms."""
@@ -203,11 +234,18 @@ class _Evaluator:
             ev.feet,
             ev.feet_jac,
             system,
+            ev.soles if ev.soles is not None else np.empty((pb.n_frames, 0, 3)),
+            ev.soles_jac,
         )
         pair = self._foot_velocity(ev.feet, ev.feet_jac, 0, pb.n_frames)
         acc.add("foot_velocity", pair)
         if system is not None and pb.n_frames > 1:
             system.add_pair(pair)
+        if ev.soles is not None:
+            sole_pair = self._sole_velocity(ev.soles, ev.soles_jac, 0, pb.n_frames)
+            acc.add("sole_velocity", sole_pair)
+            if system is not None and pb.n_frames > 1:
+                system.add_pair(sole_pair)
         for name, res in self._clip_terms(pose, system is not None, False, True).items():
             acc.add(name, res)
             if system is not None:
@@ -235,7 +273,9 @@ class _Evaluator:
                 root_target,
                 pb.root_weight,
             ),
-            "foot_height": self._foot_height(feet, geo, j(pb.feet), j(pb.foot_points), contacts),
+            "foot_height": self._foot_height(
+                feet, geo, j(pb.feet), j(pb.foot_points), contacts, pb.sole_contacts[start:stop]
+            ),
             "penetration": penetration_residual(
                 geo,
                 j(pb.foot_points),
@@ -253,6 +293,7 @@ class _Evaluator:
         feet_jac: FloatArray | None,
         geo_jac: FloatArray | None,
         contacts: BoolArray,
+        sole_contacts: BoolArray,
     ) -> FrameResidual:
         pb = self.problem
         if pb.config.contact_height == "keypoint":
@@ -267,8 +308,8 @@ class _Evaluator:
             geo[:, pb.sole],
             None if geo_jac is None else geo_jac[:, pb.sole],
             pb.geometry.radius[pb.sole],
-            pb.geometry.foot[pb.sole],
-            contacts,
+            np.arange(pb.sole.size),
+            sole_contacts,
             pb.sole_weight,
         )
 

@@ -158,6 +158,10 @@ def _select_evaluation(mask: BoolArray, a: Evaluation, b: Evaluation) -> Evaluat
         np.where(m3, a.feet, b.feet),
         np.where(mask[:, None, None, None], a.feet_jac, b.feet_jac),
         system,
+        None if a.soles is None or b.soles is None else np.where(m3, a.soles, b.soles),
+        None
+        if a.soles_jac is None or b.soles_jac is None
+        else np.where(mask[:, None, None, None], a.soles_jac, b.soles_jac),
     )
 
 

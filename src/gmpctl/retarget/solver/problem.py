@@ -47,6 +47,11 @@ class _Problem:
     """(2,) index in ``points`` of the contact keypoint of each foot."""
     sole_height: FloatArray
     contacts: BoolArray
+    """(T, F) flat-foot contact: the human foot in contact with neither its heel nor its
+    toe raised (the foot keypoint's height, velocity and footprint terms)."""
+    sole_contacts: BoolArray
+    """(T, len(sole)) contact of each sole point: its foot in contact and its end of the
+    foot (heel or toe) not raised (:func:`_sole_contacts`)."""
     geometry: FootGeometry
     geometry_start: int
     """Index in ``points`` of the first foot collision point."""
@@ -175,6 +180,38 @@ def _sole_weights(geometry: FootGeometry, weight: float) -> FloatArray:
     return result
 
 
+def _toe_points(geometry: FootGeometry, sole: IntArray) -> BoolArray:
+    """(len(sole),) True for the sole points ahead of their foot's sole centre (x in the
+    foot body frame, which faces forward at the default pose for the profiled robots)."""
+    x = geometry.points.local[sole, 0]
+    foot = geometry.foot[sole]
+    centre = np.array([x[foot == f].mean() for f in range(2)])
+    result: BoolArray = x > centre[foot]
+    return result
+
+
+def _sole_contacts(
+    human: HumanMotion, geometry: FootGeometry, sole: IntArray, rise: float
+) -> tuple[BoolArray, BoolArray]:
+    """Flat-foot contacts (T, F) and the sole points' contacts (T, len(sole)).
+
+    A foot rolls: at heel strike the toe is still up, in heel-off the heel is up and the
+    toe down. The human's ankle (heel) and toe heights give the phases
+    (:func:`~gmpctl.retarget.preprocess.contacts.raised_in_contact`); a raised end's sole
+    points are left free, so the robot's foot pitches with the human's (the foot segment
+    direction) instead of lying flat until toe-off."""
+    from gmpctl.retarget.preprocess.contacts import rolling_phases
+
+    contact = np.asarray(human.contacts, dtype=np.bool_)
+    heel_up, toe_up = rolling_phases(human.positions, human.joints, contact, rise)
+    toe = _toe_points(geometry, sole)
+    foot = geometry.foot[sole]
+    raised = np.where(toe[None], toe_up[:, foot], heel_up[:, foot])
+    points: BoolArray = contact[:, foot] & ~raised
+    flat: BoolArray = contact & ~heel_up & ~toe_up
+    return flat, points
+
+
 def _combinations(
     n_points: int,
     seg_from: list[int],
@@ -222,6 +259,8 @@ def _problem(human: HumanMotion, robot: RobotKinematics, config: SolverConfig) -
         len(used),
     )
     horizontal, vertical = config.root_horizontal_weight, config.root_vertical_weight
+    sole = np.flatnonzero(geometry.sole).astype(np.int64)
+    flat, sole_contacts = _sole_contacts(human, geometry, sole, config.rolling_foot_rise)
     return _Problem(
         config=config,
         robot=robot,
@@ -235,10 +274,11 @@ def _problem(human: HumanMotion, robot: RobotKinematics, config: SolverConfig) -
         orient_target=human_pelvis_frame(human, config.orientation_up_joints),
         feet_points=np.array([where[k] for k in foot_kp], dtype=np.int64),
         sole_height=np.array([getattr(profile.feet, side).sole_height for side in FEET]),
-        contacts=np.asarray(human.contacts, dtype=np.bool_),
+        contacts=flat,
+        sole_contacts=sole_contacts,
         geometry=geometry,
         geometry_start=len(used),
-        sole=np.flatnonzero(geometry.sole).astype(np.int64),
+        sole=sole,
         sole_weight=_sole_weights(geometry, config.beta * config.foot_height_weight),
         default=np.clip(robot.default_joints, robot.lower, robot.upper),
         lower=robot.lower,
