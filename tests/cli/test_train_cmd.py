@@ -165,3 +165,13 @@ def test_config_file_sits_between_the_defaults_and_the_flags(store: Path, tmp_pa
     cfg.write_text("[ppo]\nnum_envz = 16\n")
     bad = gmpctl("train", "--config", str(cfg), "--json", store=store)
     assert bad.returncode == 2 and "ppo.num_envz" in one_json(bad.stdout)["error"]
+
+
+def test_a_warm_starts_init_std_in_a_config_file_is_an_error(store: Path, tmp_path: Path) -> None:
+    # --init-from keeps the source's std; ppo.init_std in the file would do nothing
+    cfg = tmp_path / "warm.toml"
+    cfg.write_text("[ppo]\ninit_std = 0.5\n")
+    res = gmpctl("train", "--init-from", "policy:nope", "--config", str(cfg), "--json", store=store)
+    assert res.returncode == 2
+    err = one_json(res.stdout)["error"]
+    assert "ppo.init_std" in err and "ppo.warm_start_std" in err and "Traceback" not in res.stderr

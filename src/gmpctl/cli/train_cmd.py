@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
-from gmpctl.cli.config_file import given, resolve_config
+from gmpctl.cli.config_file import given, read_toml, resolve_config
 from gmpctl.cli.options import (
     DEFAULT_STORE_PATH,
     ConfigOpt,
@@ -232,6 +233,7 @@ def train(
     config = resolve_config(
         TrainStageConfig, config_file, _settings(given(ctx, flags), init_from), "train", base
     )
+    _check_warm_start_std(config_file, init_from)
     if config.task.guidance == "amp" and (config.ppo.symmetry or config.ppo.mirror_loss):
         raise InputError("--symmetry/--mirror-loss: amp-rsl-rl's runner has no symmetry support")
     max_iterations = config.ppo.max_iterations
@@ -294,6 +296,18 @@ _FIELDS = {
     "symmetry": ("ppo", "symmetry"),
     "mirror_loss": ("ppo", "mirror_loss"),
 }
+
+
+def _check_warm_start_std(config_file: Path | None, init_from: str | None) -> None:
+    """A warm start keeps its source's action std unless ``ppo.warm_start_std`` restarts
+    it; a ``ppo.init_std`` in the file would be silently ignored, so it is an error."""
+    if init_from is None or config_file is None:
+        return
+    if "init_std" in read_toml(config_file).get("ppo", {}):
+        raise InputError(
+            f"{config_file}: field ppo.init_std: has no effect with --init-from (the warm "
+            "start keeps the source policy's std); expected ppo.warm_start_std to restart it"
+        )
 
 
 def _settings(flags: dict[str, Any], init_from: str | None) -> dict[str, Any]:
