@@ -175,3 +175,14 @@ def test_a_warm_starts_init_std_in_a_config_file_is_an_error(store: Path, tmp_pa
     assert res.returncode == 2
     err = one_json(res.stdout)["error"]
     assert "ppo.init_std" in err and "ppo.warm_start_std" in err and "Traceback" not in res.stderr
+
+
+def test_a_reference_action_base_without_gmp_guidance_is_an_error(
+    store: Path, tmp_path: Path
+) -> None:
+    cfg = tmp_path / "residual.toml"
+    cfg.write_text('[task]\naction_base = "reference"\n')
+    res = gmpctl("train", "--guidance", "none", "--config", str(cfg), "--json", store=store)
+    assert res.returncode == 2
+    err = one_json(res.stdout)["error"]
+    assert "action_base" in err and "--guidance gmp" in err and "Traceback" not in res.stderr

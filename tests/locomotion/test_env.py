@@ -125,6 +125,31 @@ def test_gmp_reference_steps_in_lockstep_and_is_observed(
     assert "joint_pos" not in ablated.rewards()
 
 
+def test_reference_action_base_targets_the_observed_reference_joints(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+    ref = reference_from_artifact(store, command, 2)
+    env = make(scene, 2, reference=ref, action_base="reference")
+    raw = ref.raw()  # the frame the policy observes now, m_{t+1}
+    q_ref = raw[:, ref.layout.slices["q"]]
+    assert (q_ref - env.q_default).abs().max() > 0.05  # a reference pose, not the default
+    sent: list[np.ndarray] = []
+    set_ctrl = env.backend.set_ctrl
+    env.backend.set_ctrl = lambda ctrl: (sent.append(ctrl.copy()), set_ctrl(ctrl))[1]  # type: ignore[method-assign]
+    action = torch.zeros(2, 21)
+    action[:, 3] = 1.0
+    env.step(action)
+    expected = q_ref.double().numpy().copy()
+    expected[:, 3] += env.action_scale
+    np.testing.assert_allclose(sent[0], expected, rtol=0, atol=1e-5)
+    # the default base: the same action offsets the default pose
+    plain = make(scene, 2, reference=reference_from_artifact(store, command, 2))
+    torch.testing.assert_close(plain.action_origin(), plain.q_default.expand(2, -1))
+    with pytest.raises(ValueError, match="needs gmp guidance"):
+        make(scene, 2, action_base="reference")
+
+
 def test_randomization_off_keeps_the_nominal_model(scene: Scene) -> None:
     config = TaskConfig(guidance="none", randomization=Randomization.off())
     env = LocomotionEnv(PROFILE, config, num_envs=3, seed=0, scene=scene, nthread=1)

@@ -236,6 +236,11 @@ def train(
     _check_warm_start_std(config_file, init_from)
     if config.task.guidance == "amp" and (config.ppo.symmetry or config.ppo.mirror_loss):
         raise InputError("--symmetry/--mirror-loss: amp-rsl-rl's runner has no symmetry support")
+    if config.task.action_base == "reference" and config.task.guidance != "gmp":
+        raise InputError(
+            f"task.action_base = 'reference' needs --guidance gmp (got "
+            f"{config.task.guidance!r}): the action is an offset from the GMP reference's joints"
+        )
     max_iterations = config.ppo.max_iterations
     with progress(out, "train", max_iterations, _describe) as on_chunk:
         art, reused = run_train(

@@ -10,6 +10,7 @@ from gmpctl.core.commands import CommandConfig
 
 Guidance = Literal["gmp", "none", "amp", "clock"]
 Anchor = Literal["reset", "continuous", "drift", "interval"]
+ActionBase = Literal["default", "reference"]
 
 
 class _Model(BaseModel):
@@ -72,6 +73,14 @@ class TaskConfig(_Model):
         "so the reference's gait phase is the "
         "robot's own (what the prior would do next from where the robot is, over the "
         "next interval).",
+    )
+    action_base: ActionBase = Field(
+        default="default",
+        description="What the policy's action is an offset from: default (PD targets "
+        "q_default + action_scale * a, the paper's) or reference (gmp only: PD targets "
+        "q_ref + action_scale * a, q_ref the joints of the reference frame m_{t+1} the "
+        "policy observes; the policy learns a residual on the prior's walk, so a zero "
+        "action already steps as the reference does).",
     )
     reanchor_error: float = Field(
         default=3.0,

@@ -4,7 +4,9 @@ the frozen prior generates online.
 
 Control: the policy acts at ``1 / (timestep * decimation)`` Hz (G1: 0.005 s x 4 = 50 Hz,
 the rate of the motion data and of the prior, so one policy step is one reference frame).
-Actions are PD targets ``q_default + action_scale * a`` of the active joints; MuJoCo's
+Actions are PD targets ``q_default + action_scale * a`` of the active joints (with
+``action_base = "reference"``: ``q_ref + action_scale * a``, ``q_ref`` the joints of the
+observed reference frame m_{t+1}, a residual on the prior's motion); MuJoCo's
 position servos (``actuators="pd"``) apply ``kp (q* - q) - kd qdot``, clipped to the
 torque limit, at every physics substep; locked joints are welded.
 
@@ -84,6 +86,8 @@ class LocomotionEnv(VecEnv):
     ) -> None:
         if config.guidance == "gmp" and reference is None:
             raise ValueError("gmp guidance needs a reference generator")
+        if config.action_base == "reference" and config.guidance != "gmp":
+            raise ValueError("action_base 'reference' needs gmp guidance (a reference)")
         self.profile, self.config, self.device = profile, config, device
         self.scene = scene or build_scene(profile)
         self.backend = backend or MujocoBatchBackend(self.scene.model, num_envs, nthread)
@@ -302,7 +306,7 @@ class LocomotionEnv(VecEnv):
         self.last_actions = self.actions
         self.actions = actions.detach().float().clamp(-clip, clip)
         self.last_dof_vel = self.dof_vel
-        target = self.q_default + self.action_scale * self.actions
+        target = self.action_origin() + self.action_scale * self.actions
         self.backend.set_ctrl(target.double().numpy())
         began = time.perf_counter()
         self.backend.step(self.decimation)
@@ -357,6 +361,15 @@ class LocomotionEnv(VecEnv):
             self.log_sums[key] = (total + float(value), count + 1)
         extras = {"time_outs": timed_out, "log": log}
         return self.observations(), reward, dones, extras
+
+    def action_origin(self) -> torch.Tensor:
+        """``(B, J)`` the joint positions a zero action targets: the default pose, or the
+        joints of the observed reference frame (``action_base = "reference"``)."""
+        if self.config.action_base == "reference":
+            assert self.reference is not None
+            raw = self.ref_next * self.reference.std + self.reference.mean
+            return raw[:, self.reference.layout.slices["q"]]
+        return self.q_default.expand(self.num_envs, -1)
 
     def pop_log(self) -> dict[str, float]:
         """Mean of every logged value since the last call (then cleared)."""

@@ -44,7 +44,13 @@ def metadata(env: LocomotionEnv, reference_id: str | None) -> dict[str, Any]:
             }
             for n in names
         },
-        "action": "target joint position = default_joint_pos + action_scale * action",
+        "action": (
+            "target joint position = reference joint position + action_scale * action "
+            "(the joints of the reference frame in the observation, de-normalised)"
+            if env.config.action_base == "reference"
+            else "target joint position = default_joint_pos + action_scale * action"
+        ),
+        "action_base": env.config.action_base,
         "action_scale": env.action_scale,
         "action_clip": env.config.action_clip,
         "control_rate_hz": 1.0 / env.dt,
