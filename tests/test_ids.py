@@ -23,8 +23,9 @@ from gmpctl.core.store import Artifact, ArtifactStore
 
 REPO = Path(__file__).resolve().parents[1]
 BUNDLE = REPO / "pretrained" / "g1-gmp-walk.tar.xz"
-# Moved on purpose by the rolling feet (solver.rolling_foot_rise, 2026-12-17; was 2b62e141...).
-PINNED_MOTION_ID = "1855c44c34e68e070c27892b2060246dcaf3324b35a4ea0e710063a35b47a613"
+# Moved on purpose by the base smoothing (solver.smooth_base_position_weight 1 -> 100,
+# 2026-12-17; was 1855c44c..., before the rolling feet 2b62e141...).
+PINNED_MOTION_ID = "1412bd4bd348152f254d442b033975449d05de60b0f64d6ba02b1df48e7618f9"
 
 
 @pytest.fixture(scope="module")

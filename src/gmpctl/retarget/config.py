@@ -91,9 +91,14 @@ class SolverConfig(BaseModel):
         "consecutive frames that are both in contact).",
     )
     smooth_base_position_weight: float = Field(
-        default=1.0,
+        default=100.0,
         ge=0,
-        description="Factor on gamma for the second difference of the base position (m).",
+        description="Factor on gamma for the second difference of the base position (m). "
+        "100: at 1 the robot's pelvis accelerated up to 7.2x as hard as the human's "
+        "(100STYLE clips, whose pelvis is smooth, while planted feet and bone directions "
+        "jolt the base in double support); at 100 every one of the 94 clips of data/mocap "
+        "and more/ is at most 1.47x with the path within 10% (the runs' 0.90: their "
+        "vertical bounce is smoothed most), and foot skate falls (README, Pelvis).",
     )
     smooth_base_orientation_weight: float = Field(
         default=1.0,
