@@ -73,12 +73,12 @@ def test_the_prior_config_round_trips(bundle: dict[str, Artifact]) -> None:
 
 
 def test_the_command_config_round_trips(bundle: dict[str, Artifact]) -> None:
-    from gmpctl.command.stage import FitCommandConfig
+    from gmpctl.command.stage import FitCommandConfig, recorded_config
 
     art = bundle["command"]
     recorded = dict(art.manifest.config)
     settings = {k: v for k, v in recorded.items() if k != "seed"}
-    again = {**FitCommandConfig.model_validate(settings).model_dump(mode="json"), "seed": 0}
+    again = recorded_config(FitCommandConfig.model_validate(settings), 0)
     assert again == recorded and _key(art, again) == art.manifest.id
 
 

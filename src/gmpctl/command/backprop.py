@@ -22,6 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from gmpctl.command.encoder import CommandEncoder
 from gmpctl.command.env import LatentEnv
+from gmpctl.command.posterior import PosteriorTargets
 from gmpctl.core.checkpoint import load_checkpoint
 
 CHECKPOINT = "checkpoint.pt"
@@ -45,6 +46,15 @@ class BackpropConfig(BaseModel):
     grad_clip: float = Field(default=1.0, gt=0, description="Gradient norm clip.")
     range_weight: float = Field(default=10.0, ge=0, description="Weight of the range penalty.")
     checkpoint_every: int = Field(default=100, ge=1, description="Checkpoint every N steps.")
+    posterior_weight: float = Field(
+        default=0.0,
+        ge=0,
+        description="Weight of the posterior term (gmpctl.command.posterior): on a batch of "
+        "real frame pairs per step, mean((f_psi(c, m_t) - mu(m_{t+1}, m_t))^2), c the clip's "
+        "stride-level velocity, mu the prior's posterior mean: the command is reached the way "
+        "real motion at that speed moves (0: off).",
+    )
+    posterior_batch: int = Field(default=256, ge=1, description="Real pairs per step.")
 
 
 def _loss(env: LatentEnv, z: torch.Tensor) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
@@ -70,8 +80,12 @@ def train_backprop(
     run_dir: Path,
     resume: bool,
     on_iteration: IterationCallback | None = None,
+    targets: PosteriorTargets | None = None,
 ) -> tuple[CommandEncoder, list[dict[str, float]], int]:
-    """Train; returns the encoder, one record per checkpoint, and the step resumed from."""
+    """Train; returns the encoder, one record per checkpoint, and the step resumed from
+    (``targets``: the real pairs of the posterior term, needed when its weight is set)."""
+    if config.posterior_weight > 0 and targets is None:
+        raise ValueError("posterior_weight > 0 needs the posterior targets")
     torch.manual_seed(seed)
     encoder = CommandEncoder(
         env.model.feature_dim,
@@ -98,6 +112,10 @@ def train_backprop(
     while done < config.iterations:
         env.state, env.velocity = env.state.detach(), env.velocity.detach()
         total = _unroll(env, encoder, config, noise_gen, sums)
+        if targets is not None and config.posterior_weight > 0:
+            total = total + config.horizon * _posterior_loss(
+                encoder, targets, config, noise_gen, sums
+            )
         optimiser.zero_grad()
         (total / config.horizon).backward()
         torch.nn.utils.clip_grad_norm_(encoder.parameters(), config.grad_clip)
@@ -143,6 +161,23 @@ def _unroll(
         env._resample()
         env.episode_length_buf += 1
     return total
+
+
+def _posterior_loss(
+    encoder: CommandEncoder,
+    targets: PosteriorTargets,
+    config: BackpropConfig,
+    gen: torch.Generator,
+    sums: dict[str, float],
+) -> torch.Tensor:
+    """The weighted posterior term on a random batch of real pairs (``sums["posterior"]``
+    gathers its unweighted mean once per frame of the step, as the rollout terms do)."""
+    pick = torch.randint(0, len(targets), (config.posterior_batch,), generator=gen)
+    device = next(encoder.parameters()).device
+    z = encoder(targets.command[pick].to(device), targets.current[pick].to(device))
+    gap = ((z - targets.mu[pick].to(device)) ** 2).mean()
+    sums["posterior"] = sums.get("posterior", 0.0) + float(gap.detach()) * config.horizon
+    return config.posterior_weight * gap
 
 
 def _save(

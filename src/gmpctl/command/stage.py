@@ -100,6 +100,23 @@ def preset_config(preset: str, method: Method, profile: str, **overrides: Any) -
     return FitCommandConfig.model_validate(body)
 
 
+#: Settings added after command artifacts were first recorded: left out of the recorded
+#: (hashed) config while at these defaults, so earlier artifacts keep their ids.
+_LATER_SETTINGS: dict[str, dict[str, Any]] = {
+    "backprop": {"posterior_weight": 0.0, "posterior_batch": 256},
+}
+
+
+def recorded_config(config: FitCommandConfig, seed: int) -> dict[str, Any]:
+    """The recorded (and hashed) config of a command artifact, with its seed."""
+    out = config.model_dump(mode="json")
+    for section, defaults in _LATER_SETTINGS.items():
+        for key, default in defaults.items():
+            if out.get(section, {}).get(key, object()) == default:
+                del out[section][key]
+    return {**out, "seed": seed}
+
+
 def input_prior(store: ArtifactStore, ref: str | None) -> Artifact:
     """The prior named, or the newest prior artifact."""
     return store.named_or_newest(ref, "prior", "run `gmpctl fit-prior` first")
@@ -155,7 +172,7 @@ def run_fit_command(
         name=opts.name or prior_art.manifest.name,
         stage=STAGE,
         stage_version=STAGE_VERSION,
-        config={**config.model_dump(mode="json"), "seed": opts.seed},
+        config=recorded_config(config, opts.seed),
         inputs=[prior_art],
     )
     run = start(store, plan, force=opts.force, run_folder=plan.folder_name, resume=opts.resume)
@@ -164,7 +181,7 @@ def run_fit_command(
     run_dir = run.run_dir
     assert run_dir is not None
     encoder, history, resumed = _train(
-        prior, config, opts.seed, run_dir, opts.resume, opts.device, on_iteration
+        prior, config, opts.seed, run_dir, opts.resume, opts.device, on_iteration, train_motions
     )
     train_seconds = run.seconds
     encoder = encoder.to(opts.device).eval()
@@ -203,9 +220,10 @@ def _train(
     resume: bool,
     device: str,
     on_iteration: IterationCallback | None,
+    motions: list[Motion],
 ) -> tuple[CommandEncoder, list[dict[str, float]], int]:
     """Train the encoder by ``config.method``: the encoder, its history, the iteration
-    resumed from."""
+    resumed from (``motions``: the prior's training clips, for the posterior term)."""
     if config.method == "ppo":
         env = make_env(prior, config, config.ppo.num_envs, seed, device)
         return train_ppo(
@@ -218,6 +236,11 @@ def _train(
             on_iteration=on_iteration,
         )
     env = make_env(prior, config, config.backprop.num_envs, seed, device)
+    targets = None
+    if config.backprop.posterior_weight > 0:
+        from gmpctl.command.posterior import posterior_targets
+
+        targets = posterior_targets(prior, motions, config.commands)
     return train_backprop(
         env,
         config.backprop,
@@ -225,6 +248,7 @@ def _train(
         run_dir=run_dir,
         resume=resume,
         on_iteration=on_iteration,
+        targets=targets,
     )
 
 

@@ -339,3 +339,17 @@ class Normalisation:
     def denormalise(self, frames: FloatArray) -> FloatArray:
         result: FloatArray = frames * self.std + self.mean
         return result
+
+
+def stride_velocity(
+    features: FloatArray, layout: FeatureLayout, half_window_s: float
+) -> FloatArray:
+    """``(T, 3)`` stride-level (vx, vy, yaw rate) of a clip's raw ``features (T, D)``: the
+    heading-frame base velocity averaged over a centred window of +-``half_window_s``
+    (edges padded with the end frames). The pelvis velocity swings within every stride;
+    a velocity command is a stride-level quantity."""
+    vel = features[:, list(layout.command_index)]
+    half = max(1, round(half_window_s * layout.fps))
+    kernel = np.ones(2 * half + 1) / (2 * half + 1)
+    padded = np.pad(vel, ((half, half), (0, 0)), mode="edge")
+    return np.stack([np.convolve(padded[:, c], kernel, mode="valid") for c in range(3)], axis=1)

@@ -18,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gmpctl.core.errors import InputError
-from gmpctl.core.features import FeatureLayout, motion_to_features
+from gmpctl.core.features import FeatureLayout, motion_to_features, stride_velocity
 from gmpctl.core.heading import quat_conjugate, quat_multiply, quat_rotate, yaw_quat
 from gmpctl.core.motion import Motion
 
@@ -92,15 +92,8 @@ def start_states(
             )
         if m.n_frames <= 2 * EDGE_FRAMES + 1:
             continue
-        layout = FeatureLayout.of(m)
         feats = motion_to_features(m)
-        vel = feats[:, layout.command_index]
-        half = max(1, round(COMMAND_WINDOW_S * m.fps))
-        kernel = np.ones(2 * half + 1) / (2 * half + 1)
-        padded = np.pad(vel, ((half, half), (0, 0)), mode="edge")
-        smooth = np.stack(
-            [np.convolve(padded[:, c], kernel, mode="valid") for c in range(3)], axis=1
-        )
+        smooth = stride_velocity(feats, FeatureLayout.of(m), COMMAND_WINDOW_S)
         keep = slice(EDGE_FRAMES, m.n_frames - EDGE_FRAMES)
         parts["height"].append(m.base_pos[keep, 2])
         parts["quat"].append(m.base_quat[keep])

@@ -1,0 +1,103 @@
+"""The posterior term: real frame pairs, their stride-level commands and posterior means."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from gmpctl.command.backprop import BackpropConfig, train_backprop
+from gmpctl.command.env import LatentEnv, RewardConfig
+from gmpctl.command.posterior import posterior_targets
+from gmpctl.command.stage import training_motions
+from gmpctl.core.commands import CommandConfig
+from gmpctl.core.features import FeatureLayout, motion_to_features
+from gmpctl.core.store import Artifact, ArtifactStore
+from gmpctl.prior.figures import Prior
+from gmpctl.prior.stage import load_prior
+
+COMMANDS = CommandConfig.from_profile("unitree_g1")
+
+
+@pytest.fixture(scope="module")
+def prior_and_motions(prior_store: tuple[ArtifactStore, Artifact]) -> tuple[Prior, list]:
+    store, art = prior_store
+    return load_prior(art), training_motions(store, art)
+
+
+def test_targets_are_the_pairs_their_stride_velocity_and_the_posterior_mean(
+    prior_and_motions: tuple[Prior, list],
+) -> None:
+    prior, motions = prior_and_motions
+    targets = posterior_targets(prior, motions, COMMANDS)
+    assert len(targets) == sum(m.n_frames - 1 for m in motions)
+    m = motions[0]
+    feats = motion_to_features(m)
+    t = 40  # a frame well inside the first clip
+    norm = lambda f: (torch.from_numpy(f).float() - prior.mean.float()) / prior.std.float()  # noqa: E731
+    torch.testing.assert_close(targets.current[t], norm(feats[t]))
+    mu, _ = prior.model.encode(norm(feats[t + 1])[None], norm(feats[t])[None])
+    torch.testing.assert_close(targets.mu[t], mu[0])
+    # the command: the heading-frame velocity averaged over +-0.5 s (25 frames each side)
+    vel = feats[:, FeatureLayout.of(m).command_index]
+    expected = np.clip(
+        vel[t - 25 : t + 26].mean(axis=0), COMMANDS.low.numpy(), COMMANDS.high.numpy()
+    )
+    np.testing.assert_allclose(targets.command[t].numpy(), expected, rtol=1e-5, atol=1e-5)
+
+
+def test_the_posterior_term_pulls_the_encoder_to_the_datas_latents(
+    prior_and_motions: tuple[Prior, list], tmp_path: Path
+) -> None:
+    prior, motions = prior_and_motions
+    targets = posterior_targets(prior, motions, COMMANDS)
+
+    def gap(weight: float) -> float:
+        env = LatentEnv(
+            prior.model,
+            prior.mean,
+            prior.std,
+            torch.from_numpy(prior.start_pool),
+            prior.layout,
+            num_envs=16,
+            episode_frames=40,
+            commands=COMMANDS,
+            reward=RewardConfig(),
+            seed=0,
+        )
+        cfg = BackpropConfig(
+            num_envs=16, horizon=4, iterations=30, hidden=(32, 32), posterior_weight=weight
+        )
+        run_dir = tmp_path / f"w{weight}"
+        run_dir.mkdir()
+        enc, hist, _ = train_backprop(
+            env, cfg, seed=0, run_dir=run_dir, resume=False, targets=targets
+        )
+        if weight > 0:
+            assert "loss_posterior" in hist[-1]
+        with torch.no_grad():
+            z = enc(targets.command, targets.current)
+        return float(((z - targets.mu) ** 2).mean())
+
+    assert gap(20.0) < 0.5 * gap(0.0)
+    with pytest.raises(ValueError, match="posterior targets"):
+        train_backprop(
+            LatentEnv(
+                prior.model,
+                prior.mean,
+                prior.std,
+                torch.from_numpy(prior.start_pool),
+                prior.layout,
+                num_envs=4,
+                episode_frames=10,
+                commands=COMMANDS,
+                reward=RewardConfig(),
+                seed=0,
+            ),
+            BackpropConfig(num_envs=4, iterations=1, posterior_weight=1.0),
+            seed=0,
+            run_dir=tmp_path,
+            resume=False,
+        )
