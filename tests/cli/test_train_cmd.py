@@ -167,22 +167,29 @@ def test_config_file_sits_between_the_defaults_and_the_flags(store: Path, tmp_pa
     assert bad.returncode == 2 and "ppo.num_envz" in one_json(bad.stdout)["error"]
 
 
-def test_a_warm_starts_init_std_in_a_config_file_is_an_error(store: Path, tmp_path: Path) -> None:
-    # --init-from keeps the source's std; ppo.init_std in the file would do nothing
-    cfg = tmp_path / "warm.toml"
-    cfg.write_text("[ppo]\ninit_std = 0.5\n")
-    res = gmpctl("train", "--init-from", "policy:nope", "--config", str(cfg), "--json", store=store)
-    assert res.returncode == 2
-    err = one_json(res.stdout)["error"]
-    assert "ppo.init_std" in err and "ppo.warm_start_std" in err and "Traceback" not in res.stderr
-
-
-def test_a_reference_action_base_without_gmp_guidance_is_an_error(
-    store: Path, tmp_path: Path
+@pytest.mark.parametrize(
+    ("body", "flags", "named"),
+    [
+        # --init-from keeps the source's std; ppo.init_std in the file would do nothing
+        (
+            "[ppo]\ninit_std = 0.5\n",
+            ("--init-from", "policy:nope"),
+            ("ppo.init_std", "ppo.warm_start_std"),
+        ),
+        # the action is an offset from the GMP reference's joints: no reference, no action
+        (
+            '[task]\naction_base = "reference"\n',
+            ("--guidance", "none"),
+            ("action_base", "--guidance gmp"),
+        ),
+    ],
+)
+def test_config_file_settings_that_cannot_work_are_errors(
+    store: Path, tmp_path: Path, body: str, flags: tuple[str, ...], named: tuple[str, ...]
 ) -> None:
-    cfg = tmp_path / "residual.toml"
-    cfg.write_text('[task]\naction_base = "reference"\n')
-    res = gmpctl("train", "--guidance", "none", "--config", str(cfg), "--json", store=store)
-    assert res.returncode == 2
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(body)
+    res = gmpctl("train", *flags, "--config", str(cfg), "--json", store=store)
+    assert res.returncode == 2 and "Traceback" not in res.stderr
     err = one_json(res.stdout)["error"]
-    assert "action_base" in err and "--guidance gmp" in err and "Traceback" not in res.stderr
+    assert all(word in err for word in named), err

@@ -9,9 +9,9 @@ import pytest
 import torch
 
 from gmpctl.command.backprop import BackpropConfig, train_backprop
-from gmpctl.command.env import LatentEnv, RewardConfig
+from gmpctl.command.env import LatentEnv
 from gmpctl.command.posterior import posterior_targets
-from gmpctl.command.stage import training_motions
+from gmpctl.command.stage import FitCommandConfig, make_env, training_motions
 from gmpctl.core.commands import CommandConfig
 from gmpctl.core.features import FeatureLayout, motion_to_features
 from gmpctl.core.store import Artifact, ArtifactStore
@@ -25,6 +25,10 @@ COMMANDS = CommandConfig.from_profile("unitree_g1")
 def prior_and_motions(prior_store: tuple[ArtifactStore, Artifact]) -> tuple[Prior, list]:
     store, art = prior_store
     return load_prior(art), training_motions(store, art)
+
+
+def latent_env(prior: Prior, n: int) -> LatentEnv:
+    return make_env(prior, FitCommandConfig(commands=COMMANDS, episode_s=0.8), n, 0, "cpu")
 
 
 def test_targets_are_the_pairs_their_stride_velocity_and_the_posterior_mean(
@@ -55,18 +59,7 @@ def test_the_posterior_term_pulls_the_encoder_to_the_datas_latents(
     targets = posterior_targets(prior, motions, COMMANDS)
 
     def gap(weight: float) -> float:
-        env = LatentEnv(
-            prior.model,
-            prior.mean,
-            prior.std,
-            torch.from_numpy(prior.start_pool),
-            prior.layout,
-            num_envs=16,
-            episode_frames=40,
-            commands=COMMANDS,
-            reward=RewardConfig(),
-            seed=0,
-        )
+        env = latent_env(prior, 16)
         cfg = BackpropConfig(
             num_envs=16, horizon=4, iterations=30, hidden=(32, 32), posterior_weight=weight
         )
@@ -84,18 +77,7 @@ def test_the_posterior_term_pulls_the_encoder_to_the_datas_latents(
     assert gap(20.0) < 0.5 * gap(0.0)
     with pytest.raises(ValueError, match="posterior targets"):
         train_backprop(
-            LatentEnv(
-                prior.model,
-                prior.mean,
-                prior.std,
-                torch.from_numpy(prior.start_pool),
-                prior.layout,
-                num_envs=4,
-                episode_frames=10,
-                commands=COMMANDS,
-                reward=RewardConfig(),
-                seed=0,
-            ),
+            latent_env(prior, 4),
             BackpropConfig(num_envs=4, iterations=1, posterior_weight=1.0),
             seed=0,
             run_dir=tmp_path,
