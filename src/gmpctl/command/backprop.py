@@ -110,20 +110,7 @@ def train_backprop(
     began = time.perf_counter()
     encoder.train()
     while done < config.iterations:
-        env.state, env.velocity = env.state.detach(), env.velocity.detach()
-        total = _unroll(env, encoder, config, noise_gen, sums)
-        if targets is not None and config.posterior_weight > 0:
-            total = total + config.horizon * _posterior_loss(
-                encoder, targets, config, noise_gen, sums
-            )
-        optimiser.zero_grad()
-        (total / config.horizon).backward()
-        torch.nn.utils.clip_grad_norm_(encoder.parameters(), config.grad_clip)
-        optimiser.step()
-        with torch.no_grad():
-            finished = (env.episode_length_buf >= env.max_episode_length) | env.out_of_range()
-            env.state = torch.nan_to_num(env.state.detach())
-            env.reset_envs(finished.nonzero().flatten())
+        _step(env, encoder, optimiser, config, noise_gen, sums, targets)
         done += 1
         if done % config.checkpoint_every == 0 or done == config.iterations:
             steps = config.checkpoint_every * config.horizon
@@ -138,6 +125,31 @@ def train_backprop(
             if on_iteration is not None:
                 on_iteration(done, record)
     return encoder.eval(), history, resumed_from
+
+
+def _step(
+    env: LatentEnv,
+    encoder: CommandEncoder,
+    optimiser: torch.optim.Optimizer,
+    config: BackpropConfig,
+    noise_gen: torch.Generator,
+    sums: dict[str, float],
+    targets: PosteriorTargets | None,
+) -> None:
+    """One optimiser step: unroll ``horizon`` frames (plus the posterior term), update,
+    reset the finished rollouts."""
+    env.state, env.velocity = env.state.detach(), env.velocity.detach()
+    total = _unroll(env, encoder, config, noise_gen, sums)
+    if targets is not None and config.posterior_weight > 0:
+        total = total + config.horizon * _posterior_loss(encoder, targets, config, noise_gen, sums)
+    optimiser.zero_grad()
+    (total / config.horizon).backward()
+    torch.nn.utils.clip_grad_norm_(encoder.parameters(), config.grad_clip)
+    optimiser.step()
+    with torch.no_grad():
+        finished = (env.episode_length_buf >= env.max_episode_length) | env.out_of_range()
+        env.state = torch.nan_to_num(env.state.detach())
+        env.reset_envs(finished.nonzero().flatten())
 
 
 def _unroll(

@@ -302,8 +302,7 @@ class LocomotionEnv(VecEnv):
 
     def _step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
         clip = self.config.action_clip
-        self.last_last_actions = self.last_actions
-        self.last_actions = self.actions
+        self.last_last_actions, self.last_actions = self.last_actions, self.actions
         self.actions = actions.detach().float().clamp(-clip, clip)
         self.last_dof_vel = self.dof_vel
         target = self.action_origin() + self.action_scale * self.actions
