@@ -41,3 +41,18 @@ def test_the_pretrained_policy_imports_and_rolls_out(tmp_path: Path) -> None:
     yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))  # facing when the command came
     forward = float(np.dot(end - start, [np.cos(yaw), np.sin(yaw)]))
     assert forward > 0.2  # 3 s at a 0.5 m/s command: forward progress (0.19 m/s measured)
+
+
+def test_the_residual_run_imports_as_a_resumable_residual_policy(tmp_path: Path) -> None:
+    # pretrained/g1-walk-residual.tar.xz holds only the policy: its command and prior come
+    # from the walking bundle (the same command artifact), as the README says
+    from gmpctl.locomotion.stage import settings_of
+
+    store = ArtifactStore(tmp_path / "store")
+    import_bundle(store, BUNDLE)
+    imported = import_bundle(store, BUNDLE.with_name("g1-walk-residual.tar.xz"))
+    assert [a.manifest.kind for a, new in imported if new] == ["policy"]
+    policy = store.resolve("policy:g1-walk-residual")
+    assert store.by_id(policy.manifest.inputs[0].id) is not None  # its command is there
+    assert settings_of(policy).task.action_base == "reference"
+    assert policy.manifest.metrics["env_steps"] > 18e6 and policy.manifest.metrics["run"]
