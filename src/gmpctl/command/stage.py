@@ -109,12 +109,9 @@ _LATER_SETTINGS: dict[str, dict[str, Any]] = {
 
 def recorded_config(config: FitCommandConfig, seed: int) -> dict[str, Any]:
     """The recorded (and hashed) config of a command artifact, with its seed."""
-    out = config.model_dump(mode="json")
-    for section, defaults in _LATER_SETTINGS.items():
-        for key, default in defaults.items():
-            if out.get(section, {}).get(key, object()) == default:
-                del out[section][key]
-    return {**out, "seed": seed}
+    from gmpctl.core.hashing import without_later_defaults
+
+    return {**without_later_defaults(config.model_dump(mode="json"), _LATER_SETTINGS), "seed": seed}
 
 
 def input_prior(store: ArtifactStore, ref: str | None) -> Artifact:

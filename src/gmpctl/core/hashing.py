@@ -31,6 +31,20 @@ def canonical_json(obj: Any) -> str:
     )
 
 
+def without_later_defaults(
+    dumped: dict[str, Any], later: dict[str, dict[str, Any]]
+) -> dict[str, Any]:
+    """``dumped`` (a config's JSON dump, changed in place and returned) without the
+    settings of ``later`` (section -> setting -> default) that are at their default:
+    settings added after artifacts were first recorded stay out of the hashed config,
+    so those artifacts keep their ids."""
+    for section, defaults in later.items():
+        for key, default in defaults.items():
+            if dumped.get(section, {}).get(key, object()) == default:
+                del dumped[section][key]
+    return dumped
+
+
 def sha256_text(text: str) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 

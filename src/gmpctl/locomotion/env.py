@@ -366,7 +366,7 @@ class LocomotionEnv(VecEnv):
         joints of the observed reference frame (``action_base = "reference"``)."""
         if self.config.action_base == "reference":
             assert self.reference is not None
-            raw = self.ref_next * self.reference.std + self.reference.mean
+            raw = self.reference.denormalise(self.ref_next)
             return raw[:, self.reference.layout.slices["q"]]
         return self.q_default.expand(self.num_envs, -1)
 

@@ -59,7 +59,11 @@ class ReferenceGenerator:
 
     def raw(self) -> torch.Tensor:
         """``(B, D)`` raw features of the current reference frames."""
-        return self.state * self.std + self.mean
+        return self.denormalise(self.state)
+
+    def denormalise(self, z: torch.Tensor) -> torch.Tensor:
+        """Normalised frames ``z (..., D)`` -> raw features."""
+        return z * self.std + self.mean
 
     def anchor(self, ids: torch.Tensor, raw: torch.Tensor) -> None:
         """Set the reference of environments ``ids`` to the raw frames ``raw``."""

@@ -241,14 +241,10 @@ def _dump(config: TrainStageConfig, exclude: dict[str, Any]) -> dict[str, Any]:
     """The recorded form of ``config`` without ``exclude`` and later settings at default,
     with the hash of the robot profile's contents (its rewards, gains, commands: a run
     with other rewards is another run, not a reuse or a resume of this one)."""
-    from gmpctl.core.hashing import canonical_json, sha256_text
+    from gmpctl.core.hashing import canonical_json, sha256_text, without_later_defaults
     from gmpctl.core.robot_profile import load_robot_profile
 
-    out = config.model_dump(mode="json", exclude=exclude)
-    for section, defaults in _LATER_SETTINGS.items():
-        for key, default in defaults.items():
-            if out.get(section, {}).get(key, object()) == default:
-                del out[section][key]
+    out = without_later_defaults(config.model_dump(mode="json", exclude=exclude), _LATER_SETTINGS)
     profile = load_robot_profile(config.profile)
     out["profile_sha256"] = sha256_text(canonical_json(profile.task_dict()))
     return out
