@@ -64,4 +64,6 @@ def _case(env, feats: torch.Tensor) -> dict:  # type: ignore[no-untyped-def]
 
 
 if __name__ == "__main__":
-    main()
+    from gmpctl.core.errors import run_script
+
+    run_script(main)

@@ -144,4 +144,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from gmpctl.core.errors import run_script
+
+    run_script(main)

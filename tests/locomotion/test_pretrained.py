@@ -1,10 +1,11 @@
 """The shipped pretrained bundle: it imports into a fresh store, with the prior and the
 command encoder it was trained with, and its policy rolls out without falling.
 
-The bundle holds the walking run as far as it has got (README, "The walking run", 33.2 M
-steps): it balances under pushes and moves forward under a forward command (0.19 m/s at
-0.5 m/s, 0.87 m/s at 1.0 m/s; MELV 2.50) with a fast shuffle, not yet the issue's walk; a
-later session continues from it (``gmpctl train ... --init-from policy:g1-gmp-walk``)."""
+The bundle holds the walking run as far as it has got (README, "The walking run", 40.0 M
+steps, the issue's budget): it balances under pushes and moves forward under a forward
+command (0.19 m/s at 0.5 m/s, 1.04 m/s at 1.0 m/s; MELV 2.36) with a shuffle, not yet
+the issue's walk; a later session continues from it
+(``gmpctl train ... --init-from policy:g1-gmp-walk``)."""
 
 from __future__ import annotations
 

@@ -204,25 +204,22 @@ YAW_BAND = 0.3
 
 
 def real_at_speed(train: Sequence[Motion], window_s: float) -> dict[str, float | None]:
-    """JFID of the training frames walking at each paper speed against all of them."""
-    from gmpctl.core.features import FeatureLayout, motion_to_features
+    """JFID of the training frames walking at each paper speed (their stride-level
+    velocity, :func:`~gmpctl.core.features.stride_velocity` over a ``window_s`` window)
+    against all of them."""
+    from gmpctl.core.features import FeatureLayout, motion_to_features, stride_velocity
     from gmpctl.metrics.features import joint_features
     from gmpctl.metrics.fid import MIN_FRAMES, frechet_distance
 
     layout = FeatureLayout.of(train[0])
-    vx, yaw = VelocityIndex.of(layout).vx, VelocityIndex.of(layout).yaw
-    q, speed, turn = [], [], []
+    q, vel = [], []
     for motion in train:
-        f = motion_to_features(motion)
-        w = max(1, min(len(f), round(window_s * layout.fps)))
-        kernel = np.ones(w) / w
         q.append(joint_features(motion))
-        speed.append(np.convolve(f[:, vx], kernel, mode="same"))
-        turn.append(np.convolve(f[:, yaw], kernel, mode="same"))
-    allq, v, r = np.concatenate(q), np.concatenate(speed), np.concatenate(turn)
+        vel.append(stride_velocity(motion_to_features(motion), layout, window_s / 2))
+    allq, v = np.concatenate(q), np.concatenate(vel)
     out: dict[str, float | None] = {}
     for target in NATURALNESS_SPEEDS:
-        pick = (np.abs(v - target) < SPEED_BAND) & (np.abs(r) < YAW_BAND)
+        pick = (np.abs(v[:, 0] - target) < SPEED_BAND) & (np.abs(v[:, 2]) < YAW_BAND)
         enough = pick.sum() >= max(MIN_FRAMES, allq.shape[1] + 1)
         out[f"{target:g}"] = frechet_distance(allq[pick], allq) if enough else None
     return out
