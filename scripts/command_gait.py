@@ -1,0 +1,97 @@
+"""Does the GMP reference walk? The gait of a command artifact's prior and encoder.
+
+Usage: ``python scripts/command_gait.py command:REF [--store artifacts]
+[--speeds 0.3,0.5,0.75,1.0,1.5] [--seconds 10]``.
+
+The reference a GMP policy is shown rolls out from the robot's state under a held
+forward command. Here the prior and command encoder roll out on their own (no policy, no
+physics) for ``--seconds`` under each forward command, from the G1's measured standing
+frame (where every episode that starts in the default pose anchors it) and from the
+data's mean frame. Per start and speed, over all but the first 2 s: each foot's lift-offs
+per second and share of frames in contact (contacts as the gait reward reads them,
+:func:`gmpctl.locomotion.gait.reference_gait`), the reference's mean forward speed, and
+whether both feet alternate as the walking bar asks of the robot (0.8-2.5 lift-offs per
+second each). Prints one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import torch
+
+from gmpctl.core.store import ArtifactStore
+from gmpctl.locomotion.gait import reference_gait
+
+SETTLE_S = 2.0
+ALTERNATION = (0.8, 2.5)
+
+
+def _gait(layout, frames: torch.Tensor, sole: torch.Tensor, fps: float) -> dict:  # type: ignore[no-untyped-def]
+    """Per-foot figures of raw reference frames ``(T, D)``."""
+    feet = tuple(layout.keypoint_names.index(n) for n in ("left_foot", "right_foot"))
+    contact, _ = reference_gait(layout, frames, feet, sole)
+    c = contact.numpy()
+    seconds = len(c) / fps
+    lifts = (c[:-1] & ~c[1:]).sum(0) / seconds
+    lo, hi = ALTERNATION
+    return {
+        "liftoffs_per_s": [round(float(x), 2) for x in lifts],
+        "contact_share": [round(float(x), 2) for x in c.mean(0)],
+        "vx_mean": round(float(frames[:, layout.command_index[0]].mean()), 3),
+        "alternates": bool(((lifts >= lo) & (lifts <= hi)).all()),
+    }
+
+
+def command_gait(store: ArtifactStore, ref: str, speeds: list[float], seconds: float) -> dict:
+    """The figures of every start and speed (see the module docstring)."""
+    from gmpctl.core.robot_profile import load_robot_profile
+    from gmpctl.locomotion.config import Randomization, TaskConfig
+    from gmpctl.locomotion.env import LocomotionEnv
+    from gmpctl.locomotion.reference import reference_from_artifact
+
+    art = store.resolve(ref, "command")
+    n = len(speeds)
+    reference = reference_from_artifact(store, art, n)
+    profile = load_robot_profile(str(reference.layout.profile or "unitree_g1"))
+    task = TaskConfig(randomization=Randomization.off(), start_from_motion=0.0)
+    env = LocomotionEnv(profile, task, num_envs=n, seed=0, reference=reference, nthread=1)
+    fps = float(reference.layout.fps)
+    cmd = torch.zeros(n, 3)
+    cmd[:, 0] = torch.tensor(speeds)
+    out: dict = {"command": art.ref, "seconds": seconds, "starts": {}}
+    standing = env.features()
+    for label, state in (("robot_standing", standing), ("data_mean", None)):
+        if state is None:
+            reference.state[:] = 0.0
+        else:
+            reference.anchor(torch.arange(n), state)
+        frames = []
+        with torch.no_grad():
+            for _ in range(round(seconds * fps)):
+                reference.advance(cmd)
+                frames.append(reference.raw().clone())
+        shown = torch.stack(frames[round(SETTLE_S * fps) :], dim=1)  # (n, T, D)
+        out["starts"][label] = {
+            f"{v:g}": _gait(reference.layout, shown[i], env.sole, fps) for i, v in enumerate(speeds)
+        }
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("ref")
+    parser.add_argument("--store", type=Path, default=Path("artifacts"))
+    parser.add_argument("--speeds", default="0.3,0.5,0.75,1.0,1.5")
+    parser.add_argument("--seconds", type=float, default=10.0)
+    args = parser.parse_args()
+    speeds = [float(s) for s in args.speeds.split(",")]
+    print(json.dumps(command_gait(ArtifactStore(args.store), args.ref, speeds, args.seconds)))
+
+
+if __name__ == "__main__":
+    from gmpctl.core.errors import run_script
+
+    run_script(main)
