@@ -5,9 +5,10 @@ Usage: ``python scripts/walk_check.py policy:REF [--store artifacts] [--robust 3
 1. One deterministic rollout without randomisation under the schedule
    ``0:0; 2:0.5; 7:1.0; 12:1.0,0,0.3; 17:0`` (20 s). Per segment, over its last 3 s: mean
    forward speed (heading frame) and yaw rate against the command; in the 1.0 m/s
-   segment: lift-offs per second of each foot and the median swing apex (sole height
-   above the floor, m), and with GMP guidance the same of the reference's feet (its
-   contacts as the gait reward reads them); whether it fell. With GMP guidance, per segment also the
+   segment (``feet_at_1_0``, the bar's) and the 0.5 m/s one (``feet_at_0_5``): lift-offs
+   per second of each foot and the median swing apex (sole height above the floor, m),
+   and with GMP guidance the same of the reference's feet (its contacts as the gait
+   reward reads them); whether it fell. With GMP guidance, per segment also the
    reference's mean forward speed and the robot's mean joint distance (L2, rad) to it.
 2. ``--robust N`` rollouts of the same schedule *with* the training's domain
    randomisation, pushes and observation noise: how many fell.
@@ -41,6 +42,30 @@ def _swings(contact: np.ndarray, height: np.ndarray) -> tuple[int, list[float]]:
     downs = np.flatnonzero(~contact[:-1] & contact[1:]) + 1
     apexes = [float(height[u : downs[downs > u][0]].max()) for u in lifts if (downs > u).any()]
     return len(lifts), apexes
+
+
+def _feet(r, layout: FeatureLayout, soles: list[float], lo: int, hi: int, fps: float) -> dict:  # type: ignore[no-untyped-def]
+    """Per foot over frames ``lo:hi`` of rollout ``r``: lift-offs per second and the median
+    swing apex, and with GMP guidance the same of the reference's feet."""
+    m, feet = r.motion, {}
+    seconds = max((hi - lo) / fps, 1e-9)
+    for f, name in enumerate(m.foot_names):
+        k = m.keypoint_names.index(name)
+        height = m.keypoint_pos[lo:hi, k, 2] - soles[f]
+        count, apexes = _swings(m.foot_contact[lo:hi, f], height)
+        feet[name] = {
+            "liftoffs_per_s": round(count / seconds, 2),
+            "swing_apex_median_m": round(float(np.median(apexes)), 3) if apexes else None,
+        }
+    if r.reference is not None:  # the reference's own stepping over the same window
+        idx = tuple(layout.keypoint_names.index(name) for name in m.foot_names)
+        raw = torch.as_tensor(r.reference[lo:hi], dtype=torch.float32)
+        contact, height = (x.numpy() for x in reference_gait(layout, raw, idx, torch.tensor(soles)))
+        for f, name in enumerate(m.foot_names):
+            count, _ = _swings(contact[:, f], height[:, f])
+            feet[name]["reference_liftoffs_per_s"] = round(count / seconds, 2)
+            feet[name]["reference_contact_share"] = round(float(contact[:, f].mean()), 2)
+    return feet
 
 
 def check(store: ArtifactStore, ref: str, robust: int, seed: int = 0) -> dict:
@@ -86,26 +111,16 @@ def check(store: ArtifactStore, ref: str, robust: int, seed: int = 0) -> dict:
         segments.append(seg)
     profile = load_robot_profile(m.metadata.get("profile", "unitree_g1"))
     soles = [f.sole_height for f in (profile.feet.left, profile.feet.right)]
-    lo, hi = round(7 * fps), min(round(12 * fps), n)
-    feet = {}
-    for f, name in enumerate(m.foot_names):
-        k = m.keypoint_names.index(name)
-        height = m.keypoint_pos[lo:hi, k, 2] - soles[f]
-        count, apexes = _swings(m.foot_contact[lo:hi, f], height)
-        feet[name] = {
-            "liftoffs_per_s": round(count / max((hi - lo) / fps, 1e-9), 2),
-            "swing_apex_median_m": round(float(np.median(apexes)), 3) if apexes else None,
-        }
-    if r.reference is not None:  # the reference's own stepping over the same window
-        idx = tuple(layout.keypoint_names.index(name) for name in m.foot_names)
-        raw = torch.as_tensor(r.reference[lo:hi], dtype=torch.float32)
-        contact, height = (x.numpy() for x in reference_gait(layout, raw, idx, torch.tensor(soles)))
-        for f, name in enumerate(m.foot_names):
-            count, apexes = _swings(contact[:, f], height[:, f])
-            feet[name]["reference_liftoffs_per_s"] = round(count / max((hi - lo) / fps, 1e-9), 2)
-            feet[name]["reference_contact_share"] = round(float(contact[:, f].mean()), 2)
+    feet = _feet(r, layout, soles, round(7 * fps), min(round(12 * fps), n), fps)
+    feet_slow = _feet(r, layout, soles, round(2 * fps), min(round(7 * fps), n), fps)
     out.update(
-        {"fell": r.fell, "seconds": round(n / fps, 2), "segments": segments, "feet_at_1_0": feet}
+        {
+            "fell": r.fell,
+            "seconds": round(n / fps, 2),
+            "segments": segments,
+            "feet_at_1_0": feet,
+            "feet_at_0_5": feet_slow,
+        }
     )
     if robust:
         many = roll_out(
