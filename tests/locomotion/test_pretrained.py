@@ -57,3 +57,24 @@ def test_the_residual_run_imports_as_a_resumable_residual_policy(tmp_path: Path)
     assert store.by_id(policy.manifest.inputs[0].id) is not None  # its command is there
     assert settings_of(policy).task.action_base == "reference"
     assert policy.manifest.metrics["env_steps"] > 18e6 and policy.manifest.metrics["run"]
+
+
+def test_the_clock_baseline_imports_and_walks_at_half_a_metre_a_second(tmp_path: Path) -> None:
+    # pretrained/g1-clock.tar.xz: the comparison table's clock row (20.3 M steps), the
+    # policy only; its command artifact comes from the walking bundle
+    store = ArtifactStore(tmp_path / "store")
+    import_bundle(store, BUNDLE)
+    imported = import_bundle(store, BUNDLE.with_name("g1-clock.tar.xz"))
+    assert [a.manifest.kind for a, new in imported if new] == ["policy"]
+    policy = store.resolve("policy:g1-clock")
+    assert policy.manifest.metrics["guidance"] == "clock"
+    fps = 50
+    commands = np.zeros((1, 5 * fps, 3))
+    commands[0, :, 0] = 0.5
+    (rec,) = roll_out(store, policy, commands)
+    assert not rec.fell
+    base, quat = rec.motion.base_pos, rec.motion.base_quat
+    w, x, y, z = quat[2 * fps]
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    forward = float(np.dot(base[-1, :2] - base[2 * fps, :2], [np.cos(yaw), np.sin(yaw)]))
+    assert forward / 3.0 > 0.35  # m/s over the last 3 s (0.54 measured in walk_check)
