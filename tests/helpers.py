@@ -1,4 +1,5 @@
-"""Helpers shared by the tests that run the ``gmpctl`` command in a subprocess."""
+"""Helpers shared by the tests: the ``gmpctl`` command in a subprocess, and motions built
+from arrays."""
 
 from __future__ import annotations
 
@@ -101,3 +102,38 @@ def swapped_legs(folder: Path) -> Path:
     for j in ("hip", "knee", "ankle", "toe"):
         change[f"left_{j}"], change[f"right_{j}"] = joints[f"right_{j}"], joints[f"left_{j}"]
     return edited_skeleton(folder, change)
+
+
+def motion_of(
+    fps: float,
+    joint_names: tuple[str, ...],
+    keypoint_names: tuple[str, ...],
+    base_pos: Any,
+    base_quat: Any,
+    joint_pos: Any,
+    keypoint_pos: Any,
+    foot_contact: Any = None,
+    **fields: Any,
+) -> Any:
+    """A :class:`~gmpctl.core.motion.Motion` of the arrays, base velocities by finite
+    differences, feet ``left_foot``/``right_foot`` (no contact unless given)."""
+    import numpy as np
+
+    from gmpctl.core.motion import Motion, finite_difference_velocities
+
+    lin, ang = finite_difference_velocities(base_pos, base_quat, fps)
+    n = len(base_pos)
+    return Motion(
+        fps=fps,
+        joint_names=joint_names,
+        keypoint_names=keypoint_names,
+        foot_names=("left_foot", "right_foot"),
+        base_pos=base_pos,
+        base_quat=base_quat,
+        joint_pos=joint_pos,
+        base_lin_vel=lin,
+        base_ang_vel=ang,
+        keypoint_pos=keypoint_pos,
+        foot_contact=np.zeros((n, 2), dtype=bool) if foot_contact is None else foot_contact,
+        **{"metadata": {"profile": "toy"}, **fields},
+    )

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from gmpctl.command.figures import real_at_speed
-from gmpctl.core.motion import Motion, finite_difference_velocities
+from gmpctl.core.motion import Motion
 from gmpctl.metrics.fid import frechet_distance
+from helpers import motion_of
 
 FPS = 50.0
 JOINTS = ("hip", "knee", "ankle")
@@ -18,24 +19,10 @@ def straight_walk(speed: float, n: int, phase: float) -> Motion:
     t = np.arange(n) / FPS
     pos = np.stack((speed * t, np.zeros(n), np.full(n, 0.75)), axis=1)
     quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
-    lin, ang = finite_difference_velocities(pos, quat, FPS)
     joints = np.stack([0.3 * np.sin(6 * t + phase + k) + k for k in range(3)], axis=1)
     feet = np.array([[0.0, 0.1, -0.7], [0.0, -0.1, -0.7]])
     keys = np.concatenate([pos[:, None], pos[:, None] + feet[None]], axis=1)
-    return Motion(
-        fps=FPS,
-        joint_names=JOINTS,
-        keypoint_names=KEYS,
-        foot_names=("left_foot", "right_foot"),
-        base_pos=pos,
-        base_quat=quat,
-        joint_pos=joints,
-        base_lin_vel=lin,
-        base_ang_vel=ang,
-        keypoint_pos=keys,
-        foot_contact=np.zeros((n, 2), dtype=bool),
-        metadata={"profile": "toy"},
-    )
+    return motion_of(FPS, JOINTS, KEYS, pos, quat, joints, keys)
 
 
 def test_real_at_speed_scores_every_frame_at_that_speed_edges_included() -> None:

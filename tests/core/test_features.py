@@ -16,7 +16,8 @@ from gmpctl.core.features import (
     roll_pitch,
 )
 from gmpctl.core.heading import quat_multiply, quat_rotate, yaw_from_quat, yaw_quat
-from gmpctl.core.motion import Motion, finite_difference_velocities
+from gmpctl.core.motion import Motion
+from helpers import motion_of
 
 FPS = 50.0
 JOINTS = ("hip", "knee", "ankle")
@@ -34,22 +35,8 @@ def synthetic(n: int = 150) -> Motion:
     pos = np.stack((np.cos(0.4 * t) * 2, np.sin(0.4 * t) * 2, 0.75 + 0.02 * np.sin(6 * t)), 1)
     wiggle = 0.03 * np.sin(5 * t)[:, None, None] * np.ones((1, len(KEYS), 3))
     keys = pos[:, None, :] + quat_rotate(quat[:, None, :], OFFSETS[None] + wiggle)
-    lin, ang = finite_difference_velocities(pos, quat, FPS)
     joints = np.stack([0.3 * np.sin(2 * t + k) for k in range(len(JOINTS))], 1)
-    return Motion(
-        fps=FPS,
-        joint_names=JOINTS,
-        keypoint_names=KEYS,
-        foot_names=FEET,
-        base_pos=pos,
-        base_quat=quat,
-        joint_pos=joints,
-        base_lin_vel=lin,
-        base_ang_vel=ang,
-        keypoint_pos=keys,
-        foot_contact=np.zeros((n, 2), dtype=bool),
-        metadata={"profile": "toy"},
-    )
+    return motion_of(FPS, JOINTS, KEYS, pos, quat, joints, keys)
 
 
 def test_layout_names_slices_units_agree() -> None:

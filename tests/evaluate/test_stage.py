@@ -31,6 +31,7 @@ from gmpctl.evaluate.stage import (
     Protocol,
     run_eval,
 )
+from helpers import motion_of
 from helpers import write_clips as write_artifact
 
 REPO = Path(__file__).resolve().parents[2]
@@ -90,21 +91,17 @@ def gait_motion(
     pos = np.cumsum(quat_rotate(quat, forward), axis=0) / FPS
     pos[:, 2] = 0.75 + 0.02 * np.cos(2 * phase)
     keypoints = point_positions(kin.tree, Pose(pos, quat_to_rotation(quat), joints), kin.keypoints)
-    lin, ang = finite_difference_velocities(pos, quat, FPS)
     feet = [list(PROFILE.keypoints).index(f"{s}_foot") for s in ("left", "right")]
     heights = keypoints[:, feet, 2]
-    return Motion(
-        fps=FPS,
-        joint_names=tuple(JOINTS),
-        keypoint_names=tuple(PROFILE.keypoints),
-        foot_names=("left_foot", "right_foot"),
-        base_pos=pos,
-        base_quat=quat,
-        joint_pos=joints,
-        base_lin_vel=lin,
-        base_ang_vel=ang,
-        keypoint_pos=keypoints,
-        foot_contact=heights < heights.min() + 0.03,
+    return motion_of(
+        FPS,
+        tuple(JOINTS),
+        tuple(PROFILE.keypoints),
+        pos,
+        quat,
+        joints,
+        keypoints,
+        heights < heights.min() + 0.03,
         command=np.tile([speed, 0.0, 0.0], (frames, 1)) if command else None,
         metadata={"profile": profile, "source": f"{name.removesuffix('-mirror')}.bvh"},
     )
