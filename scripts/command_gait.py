@@ -29,20 +29,26 @@ SETTLE_S = 2.0
 ALTERNATION = (0.8, 2.5)
 
 
-def _gait(layout, frames: torch.Tensor, sole: torch.Tensor, fps: float) -> dict:  # type: ignore[no-untyped-def]
-    """Per-foot figures of raw reference frames ``(T, D)``."""
+def gait_figures(layout, frames: torch.Tensor, sole: torch.Tensor, fps: float) -> dict:  # type: ignore[no-untyped-def]
+    """Per foot of raw reference frames ``(T, D)``: lift-offs per second and share of
+    frames in contact (the gait reward's contacts), and the mean forward speed."""
     feet = tuple(layout.keypoint_names.index(n) for n in ("left_foot", "right_foot"))
     contact, _ = reference_gait(layout, frames, feet, sole)
     c = contact.numpy()
-    seconds = len(c) / fps
-    lifts = (c[:-1] & ~c[1:]).sum(0) / seconds
-    lo, hi = ALTERNATION
+    lifts = (c[:-1] & ~c[1:]).sum(0) / (len(c) / fps)
     return {
-        "liftoffs_per_s": [round(float(x), 2) for x in lifts],
         "contact_share": [round(float(x), 2) for x in c.mean(0)],
+        "liftoffs_per_s": [round(float(x), 2) for x in lifts],
         "vx_mean": round(float(frames[:, layout.command_index[0]].mean()), 3),
-        "alternates": bool(((lifts >= lo) & (lifts <= hi)).all()),
     }
+
+
+def _gait(layout, frames: torch.Tensor, sole: torch.Tensor, fps: float) -> dict:  # type: ignore[no-untyped-def]
+    """:func:`gait_figures` and whether both feet alternate within :data:`ALTERNATION`."""
+    out = gait_figures(layout, frames, sole, fps)
+    lo, hi = ALTERNATION
+    out["alternates"] = all(lo <= x <= hi for x in out["liftoffs_per_s"])
+    return out
 
 
 def command_gait(store: ArtifactStore, ref: str, speeds: list[float], seconds: float) -> dict:

@@ -18,27 +18,22 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import torch
 
 from gmpctl.core.store import ArtifactStore
 from gmpctl.locomotion import eval_env, load_policy
-from gmpctl.locomotion.gait import reference_gait
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from command_gait import gait_figures
 
 FPS = 50
 
 
 def _gait(layout, frames: torch.Tensor, sole: torch.Tensor) -> dict:  # type: ignore[no-untyped-def]
-    feet = tuple(layout.keypoint_names.index(n) for n in ("left_foot", "right_foot"))
-    contact, _ = reference_gait(layout, frames, feet, sole)
-    c = contact.numpy()
-    seconds = len(c) / FPS
-    return {
-        "contact_share": [round(float(x), 2) for x in c.mean(0)],
-        "liftoffs_per_s": [round(float(x), 2) for x in (c[:-1] & ~c[1:]).sum(0) / seconds],
-        "vx_mean": round(float(frames[:, layout.command_index[0]].mean()), 3),
-    }
+    return gait_figures(layout, frames, sole, FPS)
 
 
 def main() -> None:

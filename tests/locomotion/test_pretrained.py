@@ -14,10 +14,19 @@ from pathlib import Path
 import numpy as np
 
 from gmpctl.core.bundle import import_bundle
+from gmpctl.core.heading import yaw_from_quat
+from gmpctl.core.motion import Motion
 from gmpctl.core.store import ArtifactStore
 from gmpctl.locomotion.rollout import roll_out
 
 BUNDLE = Path(__file__).resolve().parents[2] / "pretrained" / "g1-gmp-walk.tar.xz"
+
+
+def forward_progress(motion: Motion, frame: int) -> float:
+    """Metres the base travelled from ``frame`` to the end, along its heading at ``frame``."""
+    yaw = float(yaw_from_quat(motion.base_quat[frame]))
+    travel = motion.base_pos[-1, :2] - motion.base_pos[frame, :2]
+    return float(np.dot(travel, [np.cos(yaw), np.sin(yaw)]))
 
 
 def test_the_pretrained_policy_imports_and_rolls_out(tmp_path: Path) -> None:
@@ -36,11 +45,7 @@ def test_the_pretrained_policy_imports_and_rolls_out(tmp_path: Path) -> None:
     base = recordings[0].motion.base_pos
     assert base[:, 2].min() > 0.6  # upright: the pelvis stays near its standing height
     assert np.linalg.norm(base[-1, :2] - base[0, :2]) < 0.15  # standing stays in place
-    moving = recordings[1].motion
-    start, end = moving.base_pos[fps, :2], moving.base_pos[-1, :2]
-    w, x, y, z = moving.base_quat[fps]
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))  # facing when the command came
-    forward = float(np.dot(end - start, [np.cos(yaw), np.sin(yaw)]))
+    forward = forward_progress(recordings[1].motion, fps)
     assert forward > 0.2  # 3 s at a 0.5 m/s command: forward progress (0.19 m/s measured)
 
 
@@ -73,8 +78,5 @@ def test_the_clock_baseline_imports_and_walks_at_half_a_metre_a_second(tmp_path:
     commands[0, :, 0] = 0.5
     (rec,) = roll_out(store, policy, commands)
     assert not rec.fell
-    base, quat = rec.motion.base_pos, rec.motion.base_quat
-    w, x, y, z = quat[2 * fps]
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    forward = float(np.dot(base[-1, :2] - base[2 * fps, :2], [np.cos(yaw), np.sin(yaw)]))
+    forward = forward_progress(rec.motion, 2 * fps)
     assert forward / 3.0 > 0.35  # m/s over the last 3 s (0.54 measured in walk_check)
