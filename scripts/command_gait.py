@@ -93,7 +93,10 @@ def main() -> None:
     parser.add_argument("--speeds", default="0.3,0.5,0.75,1.0,1.5")
     parser.add_argument("--seconds", type=float, default=10.0)
     args = parser.parse_args()
-    speeds = [float(s) for s in args.speeds.split(",")]
+    try:
+        speeds = [float(s) for s in args.speeds.split(",")]
+    except ValueError:
+        parser.error(f"--speeds {args.speeds!r}: expected comma-separated numbers in m/s")
     print(json.dumps(command_gait(ArtifactStore(args.store), args.ref, speeds, args.seconds)))
 
 
