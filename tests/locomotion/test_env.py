@@ -180,3 +180,58 @@ def test_a_reference_of_another_robot_or_rate_is_refused() -> None:
     for ref, message in ((layout(h1, 50.0), "active joints"), (layout(g1, 30.0), "30 fps")):
         with pytest.raises(InputError, match=message):
             LocomotionEnv(g1, TaskConfig(), num_envs=1, seed=0, reference=ref, nthread=1)  # type: ignore[arg-type]
+
+
+def test_gait_preview_shows_the_frames_the_reference_follows_later(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+    ref = reference_from_artifact(store, command, 2)
+    env = make(scene, 2, reference=ref, gait_preview=(1, 3))
+    env.to_resample[:] = 10**6  # hold the commands
+    assert env.obs_layout.policy[-1] == ("gait_preview", 8)
+    assert ref.horizon == 3
+    seen = ref.preview_raw(3).clone()
+    obs = env.get_observations()
+    from gmpctl.locomotion.gait import reference_gait
+
+    contact, height = reference_gait(ref.layout, seen, env.foot_key, env.sole)
+    torch.testing.assert_close(obs["policy"][:, -4:], torch.cat([contact.float(), height / 0.08], 1))
+    for _ in range(3):
+        _, _, done, _ = env.step(torch.zeros(2, 21))
+        assert not done.any()
+    # no re-anchoring in three steps of a standing robot at 3 rad: the frame followed now
+    # is the one previewed three steps ago
+    torch.testing.assert_close(ref.raw(), seen)
+    # an anchored reference regenerates its preview from the new frame
+    ids = torch.tensor([0])
+    ref.anchor(ids, env.features()[ids])
+    ref.advance_some(ids, env.command[ids])
+    assert not torch.allclose(ref.preview_raw(3)[0], seen[0])
+
+
+def test_gait_preview_of_the_clock_is_the_clock_later_and_mirrors(scene: Scene) -> None:
+    env = LocomotionEnv(
+        PROFILE,
+        TaskConfig(guidance="clock", randomization=QUIET, gait_preview=(10,)),
+        num_envs=2,
+        seed=0,
+        scene=scene,
+        nthread=1,
+    )
+    env.command[:] = torch.tensor([0.5, 0.0, 0.0])
+    from gmpctl.locomotion.gait import clock_gait
+    from gmpctl.locomotion.symmetry import observation_mirror
+
+    contact, height = clock_gait((env.episode_length_buf + 11).float() * env.dt, env._moving())
+    preview = env.get_observations()["policy"][:, -4:]
+    torch.testing.assert_close(preview, torch.cat([contact.float(), height / 0.08], 1))
+    mirrored = observation_mirror(env)["policy"](env.get_observations()["policy"])[:, -4:]
+    torch.testing.assert_close(mirrored, preview[:, [1, 0, 3, 2]])
+
+
+def test_gait_preview_needs_a_gait_source_and_valid_frames(scene: Scene) -> None:
+    with pytest.raises(ValueError, match="needs a gait source"):
+        make(scene, 1, gait_preview=(5,))
+    with pytest.raises(ValueError, match="increasing frame counts"):
+        TaskConfig(gait_preview=(10, 5))

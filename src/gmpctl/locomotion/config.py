@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from gmpctl.core.commands import CommandConfig
 
@@ -59,6 +59,14 @@ class TaskConfig(_Model):
         description="Gait rewards (profile rewards.gait) and the gait observation block from "
         "the gait source: the GMP reference's foot contacts and heights (gmp) or the clock "
         "(clock). Off: the ablation (gmp) or no effect (none, amp).",
+    )
+    gait_preview: tuple[int, ...] = Field(
+        default=(),
+        description="Frames ahead (at the control rate) at which the policy also observes "
+        "the gait source's foot contacts and sole heights (block gait_preview): the "
+        "reference's own next steps (gmp: the reference is generated that many frames "
+        "ahead) or the clock's. A one-frame target gives the policy no time to shift its "
+        "weight before a lift-off; a clock's phase does. Empty: no preview.",
     )
     r_dof: bool = Field(default=True, description="The joint-angle guidance term (ablation).")
     r_keypos: bool = Field(default=True, description="The keypoint guidance term (ablation).")
@@ -144,3 +152,10 @@ class TaskConfig(_Model):
     randomization: Randomization = Field(
         default_factory=Randomization, description="Domain randomisation."
     )
+
+    @field_validator("gait_preview")
+    @classmethod
+    def _preview_frames(cls, v: tuple[int, ...]) -> tuple[int, ...]:
+        if any(not 1 <= k <= 50 for k in v) or list(v) != sorted(set(v)):
+            raise ValueError(f"gait_preview {list(v)}: expected increasing frame counts in 1..50")
+        return v

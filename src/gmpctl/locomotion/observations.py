@@ -50,6 +50,8 @@ def obs_layout(env: LocomotionEnv) -> ObsLayout:
         policy.append(("gait", 4))
     if env.gait_source == "clock":
         policy.append(("clock_phase", 2))
+    if env.config.gait_preview:
+        policy.append(("gait_preview", 4 * len(env.config.gait_preview)))
     critic = [
         *policy,
         ("base_lin_vel", 3),
@@ -98,6 +100,9 @@ def observe(env: LocomotionEnv) -> TensorDict:
             angle = 2 * math.pi * phase
             block.append(torch.stack((torch.sin(angle), torch.cos(angle)), dim=1))
         clean.append(torch.cat(block, dim=1))
+        noisy.append(clean[-1])
+    if env.config.gait_preview:
+        clean.append(env.gait_preview())
         noisy.append(clean[-1])
     lin_vel_b = quat_rotate_inverse(env.base_quat, env.lin_vel_w)
     privileged = [

@@ -15,6 +15,12 @@ Every policy step the generator advances each environment's reference by one fra
 * ``continuous``: re-anchored every step: the reference is always one step ahead of
   wherever the robot is, which pays about as well for standing as for walking.
 
+With a *preview* (:meth:`ReferenceGenerator.set_horizon`, the task's ``gait_preview``)
+the generator runs ``horizon`` frames ahead of the frame the robot follows: each step the
+frame ``horizon`` steps out is generated under the current command, so the policy can see
+the reference's next steps (when a foot will lift) before they come, as a gait clock's
+phase shows them. Re-anchored references regenerate their whole preview.
+
 The choice matters (README): under ``continuous`` every G1 variant stood; ``drift`` at
 2 rad re-anchored often enough for the reference to inherit the robot's lean and lose its
 gait, at 3 rad it keeps walking as in its data.
@@ -48,6 +54,24 @@ class ReferenceGenerator:
         """Features constant in the training motion (the base keypoint's own position and
         velocity relative to the base): their std is floored at ``MIN_STD``, so a robot's
         measured value a few mm/s off the constant would be tens of stds out of the data."""
+        self.horizon = 0
+        self.ahead = torch.zeros(num_envs, 0, prior.layout.dim, device=device)
+        """``(B, horizon, D)`` normalised frames 1..horizon steps after ``state``."""
+        self.stale = torch.zeros(num_envs, dtype=torch.bool, device=device)
+        """Environments whose preview must be regenerated (anchored since)."""
+
+    def set_horizon(self, frames: int) -> None:
+        """Generate ``frames`` frames ahead of the followed one (0: no preview)."""
+        self.horizon = int(frames)
+        n, d = self.state.shape
+        self.ahead = torch.zeros(n, self.horizon, d, device=self.state.device)
+        self.stale[:] = True
+
+    def preview_raw(self, k: int) -> torch.Tensor:
+        """``(B, D)`` raw features of the frames ``k`` (1..horizon) steps after the current."""
+        if not 1 <= k <= self.horizon:
+            raise ValueError(f"preview {k} outside 1..{self.horizon}")
+        return self.denormalise(self.ahead[:, k - 1])
 
     def normalise(self, raw: torch.Tensor) -> torch.Tensor:
         """Raw features -> the prior's normalised features; features constant in the
@@ -69,21 +93,39 @@ class ReferenceGenerator:
         """Set the reference of environments ``ids`` to the raw frames ``raw``."""
         if ids.numel():
             self.state[ids] = self.normalise(raw.float())
+            self.stale[ids] = True
+
+    def _next(self, command: torch.Tensor, cur: torch.Tensor) -> torch.Tensor:
+        return self.model.decode(self.encoder(command, cur), cur)
 
     @torch.no_grad()
     def advance_some(self, ids: torch.Tensor, command: torch.Tensor) -> torch.Tensor:
         """Step only the references ``ids`` under ``command (n, 3)``; their new frames."""
-        cur = self.state[ids]
-        nxt = self.model.decode(self.encoder(command, cur), cur)
+        if self.horizon == 0:
+            nxt = self._next(command, self.state[ids])
+            self.state[ids] = nxt
+            return nxt
+        stale = self.stale[ids]
+        if stale.any():
+            sid, cur = ids[stale], self.state[ids[stale]]
+            for k in range(self.horizon):
+                cur = self._next(command[stale], cur)
+                self.ahead[sid, k] = cur
+            self.stale[sid] = False
+        ahead = self.ahead[ids]
+        nxt = ahead[:, 0]
+        last = self._next(command, ahead[:, -1])
+        self.ahead[ids] = torch.cat((ahead[:, 1:], last[:, None]), dim=1)
         self.state[ids] = nxt
         return nxt
 
     @torch.no_grad()
     def advance(self, command: torch.Tensor) -> torch.Tensor:
         """Step every reference one frame under ``command (B, 3)``; the new normalised frames."""
-        z = self.encoder(command, self.state)
-        self.state = self.model.decode(z, self.state)
-        return self.state
+        if self.horizon == 0:
+            self.state = self._next(command, self.state)
+            return self.state
+        return self.advance_some(torch.arange(self.state.shape[0]), command)
 
 
 def reference_from_artifact(

@@ -136,6 +136,10 @@ def observation_mirror(env: Any) -> dict[str, Affine]:
         "friction": _block([0], [1.0]),
         "added_mass": _block([0], [1.0]),
     }
+    k = len(env.config.gait_preview)
+    blocks["gait_preview"] = _block(
+        [4 * i + j for i in range(k) for j in (1, 0, 3, 2)], [1.0] * (4 * k)
+    )
     if env.reference is not None:
         blocks["reference_next"] = _reference_block(env.reference, jp, js)
     out: dict[str, Affine] = {}
