@@ -196,7 +196,9 @@ def test_gait_preview_shows_the_frames_the_reference_follows_later(
     from gmpctl.locomotion.gait import reference_gait
 
     contact, height = reference_gait(ref.layout, seen, env.foot_key, env.sole)
-    torch.testing.assert_close(obs["policy"][:, -4:], torch.cat([contact.float(), height / 0.08], 1))
+    torch.testing.assert_close(
+        obs["policy"][:, -4:], torch.cat([contact.float(), height / 0.08], 1)
+    )
     for _ in range(3):
         _, _, done, _ = env.step(torch.zeros(2, 21))
         assert not done.any()
