@@ -30,15 +30,17 @@ ALTERNATION = (0.8, 2.5)
 
 
 def gait_figures(layout, frames: torch.Tensor, sole: torch.Tensor, fps: float) -> dict:  # type: ignore[no-untyped-def]
-    """Per foot of raw reference frames ``(T, D)``: lift-offs per second and share of
-    frames in contact (the gait reward's contacts), and the mean forward speed."""
+    """Per foot of raw reference frames ``(T, D)``: lift-offs per second, share of frames
+    in contact (the gait reward's contacts), the 95th percentile of the sole's height (cm,
+    the swing apex the gait reward asks for), and the mean forward speed."""
     feet = tuple(layout.keypoint_names.index(n) for n in ("left_foot", "right_foot"))
-    contact, _ = reference_gait(layout, frames, feet, sole)
+    contact, height = reference_gait(layout, frames, feet, sole)
     c = contact.numpy()
     lifts = (c[:-1] & ~c[1:]).sum(0) / (len(c) / fps)
     return {
         "contact_share": [round(float(x), 2) for x in c.mean(0)],
         "liftoffs_per_s": [round(float(x), 2) for x in lifts],
+        "swing_p95_cm": [round(float(x) * 100, 1) for x in height.quantile(0.95, dim=0)],
         "vx_mean": round(float(frames[:, layout.command_index[0]].mean()), 3),
     }
 
