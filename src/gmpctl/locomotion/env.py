@@ -58,7 +58,7 @@ from gmpctl.locomotion.frames import (
     robot_features,
     yaw,
 )
-from gmpctl.locomotion.observations import ObsLayout, obs_layout, observe
+from gmpctl.locomotion.observations import ObsLayout, init_preview, obs_layout, observe
 from gmpctl.locomotion.randomization import init_randomization, push_intervals, randomize
 from gmpctl.locomotion.reference import ReferenceGenerator, advance_reference, check_reference
 from gmpctl.locomotion.reset import reset
@@ -95,16 +95,10 @@ class LocomotionEnv(VecEnv):
         if self.reference is not None:
             check_reference(self.reference.layout, profile)
         self.starts = starts if config.start_from_motion > 0 else None
-        self.gait_source: str | None = None
-        if config.gait and config.guidance == "gmp":
-            self.gait_source = "reference"
-        elif config.gait and config.guidance == "clock":
-            self.gait_source = "clock"
+        sources = {"gmp": "reference", "clock": "clock"}
+        self.gait_source: str | None = sources.get(config.guidance) if config.gait else None
         if config.gait_preview:
-            if self.gait_source is None:
-                raise ValueError("gait_preview needs a gait source (gmp or clock, gait on)")
-            if self.reference is not None:
-                self.reference.set_horizon(max(config.gait_preview))
+            init_preview(self)
         idx = self.scene.index
         self.idx = idx
         self.num_envs = num_envs
@@ -267,22 +261,6 @@ class LocomotionEnv(VecEnv):
             )
         t = (self.episode_length_buf + 1).float() * self.dt
         return gait.clock_gait(t, self._moving())
-
-    def gait_preview(self) -> torch.Tensor:
-        """``(B, 4 K)`` the gait source's contacts and sole heights (scaled) at each of the
-        task's ``gait_preview`` frames ahead of the current target, left then right."""
-        out = []
-        for k in self.config.gait_preview:
-            if self.gait_source == "reference":
-                assert self.reference is not None
-                contact, height = gait.reference_gait(
-                    self.reference.layout, self.reference.preview_raw(k), self.foot_key, self.sole
-                )
-            else:
-                t = (self.episode_length_buf + 1 + k).float() * self.dt
-                contact, height = gait.clock_gait(t, self._moving())
-            out += [contact.float(), height / gait.CLOCK_SWING_HEIGHT]
-        return torch.cat(out, dim=1)
 
     def _moving(self) -> torch.Tensor:
         return (self.command[:, :2].norm(dim=1) > 0.1) | (self.command[:, 2].abs() > 0.1)
