@@ -182,6 +182,12 @@ def test_config_file_sits_between_the_defaults_and_the_flags(store: Path, tmp_pa
             ("--guidance", "none"),
             ("action_base", "--guidance gmp"),
         ),
+        # a preview of the gait source's steps needs a gait source
+        (
+            "[task]\ngait_preview = [5]\n",
+            ("--guidance", "none"),
+            ("gait_preview", "gait source", "'none'"),
+        ),
     ],
 )
 def test_config_file_settings_that_cannot_work_are_errors(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from gmpctl.core.commands import CommandConfig
 
@@ -159,3 +159,12 @@ class TaskConfig(_Model):
         if any(not 1 <= k <= 50 for k in v) or list(v) != sorted(set(v)):
             raise ValueError(f"gait_preview {list(v)}: expected increasing frame counts in 1..50")
         return v
+
+    @model_validator(mode="after")
+    def _preview_source(self) -> TaskConfig:
+        if self.gait_preview and not (self.gait and self.guidance in ("gmp", "clock")):
+            raise ValueError(
+                "gait_preview needs a gait source (guidance gmp or clock, gait on), got "
+                f"guidance {self.guidance!r}" + ("" if self.gait else " with gait off")
+            )
+        return self

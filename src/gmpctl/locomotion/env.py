@@ -58,7 +58,7 @@ from gmpctl.locomotion.frames import (
     robot_features,
     yaw,
 )
-from gmpctl.locomotion.observations import ObsLayout, init_preview, obs_layout, observe
+from gmpctl.locomotion.observations import ObsLayout, obs_layout, observe
 from gmpctl.locomotion.randomization import init_randomization, push_intervals, randomize
 from gmpctl.locomotion.reference import ReferenceGenerator, advance_reference, check_reference
 from gmpctl.locomotion.reset import reset
@@ -97,8 +97,8 @@ class LocomotionEnv(VecEnv):
         self.starts = starts if config.start_from_motion > 0 else None
         sources = {"gmp": "reference", "clock": "clock"}
         self.gait_source: str | None = sources.get(config.guidance) if config.gait else None
-        if config.gait_preview:
-            init_preview(self)
+        if config.gait_preview and self.reference is not None:
+            self.reference.set_horizon(max(config.gait_preview))
         idx = self.scene.index
         self.idx = idx
         self.num_envs = num_envs
@@ -252,14 +252,16 @@ class LocomotionEnv(VecEnv):
         """``(B, 2)`` sole heights of the robot's feet above the floor."""
         return self.keypoints[:, list(self.foot_key), 2] - self.sole
 
-    def gait_targets(self, raw_reference: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
-        """The gait source's contacts and sole heights for the step being taken."""
+    def gait_targets(
+        self, raw_reference: torch.Tensor | None, ahead: int = 0
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The gait source's contacts and sole heights, ``ahead`` frames after this step."""
         if self.gait_source == "reference":
             assert self.reference is not None and raw_reference is not None
             return gait.reference_gait(
                 self.reference.layout, raw_reference, self.foot_key, self.sole
             )
-        t = (self.episode_length_buf + 1).float() * self.dt
+        t = (self.episode_length_buf + 1 + ahead).float() * self.dt
         return gait.clock_gait(t, self._moving())
 
     def _moving(self) -> torch.Tensor:

@@ -63,27 +63,13 @@ def obs_layout(env: LocomotionEnv) -> ObsLayout:
     return ObsLayout(tuple(policy), tuple(critic))
 
 
-def init_preview(env: LocomotionEnv) -> None:
-    """Check the task's ``gait_preview`` against its gait source; run the reference ahead."""
-    if env.gait_source is None:
-        raise ValueError("gait_preview needs a gait source (gmp or clock, gait on)")
-    if env.reference is not None:
-        env.reference.set_horizon(max(env.config.gait_preview))
-
-
 def gait_preview(env: LocomotionEnv) -> torch.Tensor:
     """``(B, 4 K)`` the gait source's contacts and sole heights (scaled) at each of the
     task's ``gait_preview`` frames ahead of the current target, left then right."""
     out = []
     for k in env.config.gait_preview:
-        if env.gait_source == "reference":
-            assert env.reference is not None
-            contact, height = gait.reference_gait(
-                env.reference.layout, env.reference.preview_raw(k), env.foot_key, env.sole
-            )
-        else:
-            t = (env.episode_length_buf + 1 + k).float() * env.dt
-            contact, height = gait.clock_gait(t, env._moving())
+        raw = env.reference.preview_raw(k) if env.reference is not None else None
+        contact, height = env.gait_targets(raw, ahead=k)
         out += [contact.float(), height / gait.CLOCK_SWING_HEIGHT]
     return torch.cat(out, dim=1)
 
