@@ -115,3 +115,15 @@ def test_a_reward_edit_keeps_the_motion_id_and_changes_the_policy_id(
     monkeypatch.setattr(robot_profile, "load_robot_profile", lambda name: edited)
     after = recorded_config(config, 0)
     assert before["profile_sha256"] != after["profile_sha256"]
+
+
+def test_a_later_profile_setting_at_its_default_keeps_the_profile_hash() -> None:
+    from gmpctl.core import robot_profile
+
+    base = robot_profile.load_robot_profile("unitree_g1")
+    assert "feet_air_time_negative" not in base.task_dict()["rewards"]
+    assert "feet_air_time_negative" in base.json_dict()["rewards"]  # `profiles show` has it
+    on = base.rewards.model_copy(update={"feet_air_time_negative": True})
+    edited = base.model_copy(update={"rewards": on})
+    assert edited.task_dict()["rewards"]["feet_air_time_negative"] is True
+    assert edited.motion_dict() == base.motion_dict()

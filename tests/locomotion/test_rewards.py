@@ -101,6 +101,26 @@ def test_feet_air_time_and_no_fly(scene: Scene) -> None:
     assert t["no_fly"].tolist() == [0.0, 0.0] and t["feet_air_time"].tolist() == [0.0, 0.0]
 
 
+def test_feet_air_time_negative_part(scene: Scene) -> None:
+    rewards = PROFILE.rewards.model_copy(
+        update={"feet_air_time_negative": True, "feet_air_time_target": 0.3}
+    )
+    env = make(scene, PROFILE.model_copy(update={"rewards": rewards}))
+    place(env, *standing(env))
+    env.command[:] = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    env.seen_contact = torch.ones(2, 2, dtype=torch.bool)
+    env.last_contact = torch.zeros(2, 2, dtype=torch.bool)
+    env.contact = torch.tensor([[True, False], [True, True]])
+    # env 0: a 0.1 s tap of the left foot costs 20 * (0.1 - 0.3); env 1: a 0.7 s swing
+    # (capped at 0.4) pays 20 * (0.4 - 0.3) and a 0.3 s one nothing
+    env.air_time = torch.tensor([[0.1, 0.05], [0.7, 0.3]])
+    t = env.rewards()
+    assert t["feet_air_time"][0] == pytest.approx(20.0 * (0.1 - 0.3), rel=1e-5)
+    assert t["feet_air_time"][1] == pytest.approx(20.0 * (0.4 - 0.3), rel=1e-5)
+    env.command[0] = 0.0  # standing command: a touchdown neither pays nor costs
+    assert env.rewards()["feet_air_time"][0] == 0.0
+
+
 def test_air_time_contact_filter_and_spurious_touchdowns(scene: Scene) -> None:
     env = make(scene)
     place(env, *standing(env))

@@ -4,9 +4,13 @@ that only has the policy artifact (e.g. imported from a bundle)."""
 from __future__ import annotations
 
 import shutil
+from dataclasses import replace
+from types import SimpleNamespace
 
+import pytest
 import torch
 
+from gmpctl.core.errors import InputError
 from gmpctl.core.runner import RunOptions
 from gmpctl.core.runs import RUNS_DIR
 from gmpctl.core.store import Artifact, ArtifactStore
@@ -40,6 +44,9 @@ def test_resume_continues_snapshots_and_restarts_from_an_artifact(
         command.ref, _config(1), store, opts=RunOptions(name="resumable", resume=True)
     )
     assert snap.manifest.metrics["iterations"] == 3
+    # ... under the id of the run it is (3 iterations), not of the budget asked for
+    assert snap.manifest.config["ppo"]["max_iterations"] == 3
+    assert snap.manifest.id == longer.manifest.id
     # without the run folder, --resume starts from the furthest artifact of the run
     shutil.rmtree(store.root / RUNS_DIR)
     again, _ = run_train(
@@ -47,6 +54,33 @@ def test_resume_continues_snapshots_and_restarts_from_an_artifact(
     )
     iterations = [h["iteration"] for h in again.manifest.metrics["history"]]
     assert iterations == [1.0, 2.0, 3.0, 4.0]
+
+
+def test_a_run_stopped_by_its_time_budget_is_its_own_artifact(
+    command_store: tuple[ArtifactStore, Artifact], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from gmpctl.locomotion import train
+
+    store, command = command_store
+    clock = iter(range(0, 10_000, 4))  # every reading of the clock 4 s later
+    monkeypatch.setattr(train, "time", SimpleNamespace(perf_counter=lambda: float(next(clock))))
+    budget = _config(10).model_copy(
+        update={"ppo": _config(10).ppo.model_copy(update={"max_minutes": 0.1})}
+    )
+    opts = RunOptions(name="timed")
+    stopped, _ = run_train(command.ref, budget, store, opts=opts)
+    done = stopped.manifest.metrics["iterations"]
+    assert 1 <= done < 10
+    assert stopped.manifest.config["ppo"]["max_iterations"] == done
+    # the same command again would empty the unfinished run's folder: refused
+    with pytest.raises(InputError, match="--resume"):
+        run_train(command.ref, budget, store, opts=opts)
+    monkeypatch.undo()
+    full, reused = run_train(command.ref, _config(10), store, opts=replace(opts, resume=True))
+    assert not reused and full.manifest.metrics["iterations"] == 10
+    assert full.manifest.id != stopped.manifest.id
+    # the stopped run's artifact keeps its weights: a later run never rewrites an id
+    assert store.by_id(stopped.manifest.id).manifest.metrics["iterations"] == done
 
 
 def test_init_from_warm_starts_a_new_run_from_a_policy(

@@ -78,7 +78,9 @@ def _regularization_terms(env: LocomotionEnv, contact: torch.Tensor) -> dict[str
     air_time = env.air_time
     if rw.feet_air_time_cap is not None:
         air_time = air_time.clamp(max=rw.feet_air_time_cap)
-    gain = (air_time - rw.feet_air_time_target).clamp(min=0.0)  # no negative part
+    gain = air_time - rw.feet_air_time_target
+    if not rw.feet_air_time_negative:
+        gain = gain.clamp(min=0.0)
     air = (gain * first_contact).sum(dim=1) * moving
     on_floor = contact.sum(dim=1)
     support = torch.where(moving, on_floor == 1, on_floor == 2).float()

@@ -15,6 +15,7 @@ import os
 import shutil
 import sys
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -71,6 +72,7 @@ def run_train(
     command, init, plan, run_name = _plan(store, ref, config, opts.seed, opts.name, init_from)
     rank = int(os.getenv("RANK", "0"))
     folder = f"{run_name}/rank{rank}"
+    _keep_checkpoint(store, plan, folder, opts)
     run = start(
         store, plan, force=opts.force, reuse=not opts.resume, run_folder=folder, resume=opts.resume
     )
@@ -96,8 +98,14 @@ def run_train(
     )
     if rank != 0:
         raise SystemExit(0)
+    done = int(history[-1]["iteration"]) if history else 0
+    if history and done != config.ppo.max_iterations:  # stopped by --max-minutes, or a snapshot
+        trained = config.model_copy(
+            update={"ppo": config.ppo.model_copy(update={"max_iterations": done})}
+        )
+        inputs = [command] if init is None else [command, init]
+        run = replace(run, plan=_policy_plan(store, trained, opts.seed, plan.name, inputs))
     with run.draft(seed=opts.seed, device=opts.device, force=opts.force or opts.resume) as draft:
-        done = int(history[-1]["iteration"]) if history else 0
         infos = {"iterations": done, "history": history, "env": env.curriculum_state()}
         runner.save(str(draft.file("model.pt")), infos=infos)  # a checkpoint: resumable
         export_policy(runner, env, draft.file, command.manifest.id if env.reference else None)
@@ -122,15 +130,44 @@ def _plan(
     if config.task.guidance == "amp" and int(os.getenv("WORLD_SIZE", "1")) > 1:
         raise InputError("--guidance amp: amp-rsl-rl's runner trains on one process; drop torchrun")
     artifact_name = name or f"{config.profile}-{config.task.guidance}"
-    plan = store.plan(
+    plan = _policy_plan(store, config, seed, artifact_name, inputs)
+    return command, init, plan, run_folder(store, config, seed, artifact_name, inputs)
+
+
+def _policy_plan(
+    store: ArtifactStore,
+    config: TrainStageConfig,
+    seed: int,
+    name: str,
+    inputs: list[Artifact],
+) -> Plan:
+    """The store's plan of the policy artifact. A run written before its budget was spent
+    (``--max-minutes``) or as a snapshot is planned with ``max_iterations`` = the
+    iterations it trained: its id says how far it got, so a resumed run that trains on
+    is another artifact (with its own evaluations), never the same id with new weights."""
+    return store.plan(
         kind="policy",
-        name=artifact_name,
+        name=name,
         stage=STAGE,
         stage_version=STAGE_VERSION,
         config=recorded_config(config, seed),
         inputs=inputs,
     )
-    return command, init, plan, run_folder(store, config, seed, artifact_name, inputs)
+
+
+def _keep_checkpoint(store: ArtifactStore, plan: Plan, folder: str, opts: RunOptions) -> None:
+    """Refuse to empty a run folder that holds a checkpoint (a run stopped by
+    ``--max-minutes`` or killed) unless asked to: ``--resume`` continues it, ``--force``
+    starts over. A finished run's artifact is reused as before."""
+    from gmpctl.core.runs import RUNS_DIR
+
+    checkpoint = store.root / RUNS_DIR / STAGE / folder / CHECKPOINT
+    if opts.resume or opts.force or not checkpoint.is_file() or store.existing(plan):
+        return
+    raise InputError(
+        f"{checkpoint.parent}: holds the checkpoint of an unfinished run; add --resume to "
+        "continue it, or --force to start over"
+    )
 
 
 def _metrics(

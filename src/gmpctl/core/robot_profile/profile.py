@@ -156,9 +156,13 @@ class RobotProfile(_Strict):
     def canonical_dict(self) -> dict[str, Any]:
         """The profile's content as plain JSON types: the stable input of content hashes.
 
-        Independent of where the file lives, of comments and of TOML formatting.
+        Independent of where the file lives, of comments and of TOML formatting. Settings
+        added after profiles were first hashed are left out at their default
+        (:data:`LATER_SETTINGS`), so the artifacts made before them keep their ids.
         """
-        return self.model_dump(mode="json")
+        from gmpctl.core.hashing import without_later_defaults
+
+        return without_later_defaults(self.model_dump(mode="json"), LATER_SETTINGS)
 
     def motion_dict(self) -> dict[str, Any]:
         """The task dict without :data:`TASK_SECTIONS`: what decides a retargeted motion
@@ -172,8 +176,11 @@ class RobotProfile(_Strict):
 
     def json_dict(self) -> dict[str, Any]:
         """JSON-able view for ``gmpctl profiles show`` (the canonical dict plus its source)."""
-        return {"source": str(self._source) if self._source else None, **self.canonical_dict()}
+        return {"source": str(self._source) if self._source else None, **self.model_dump(mode="json")}
 
+
+#: Profile settings added after profiles were first hashed (section -> setting -> default).
+LATER_SETTINGS: dict[str, dict[str, Any]] = {"rewards": {"feet_air_time_negative": False}}
 
 #: Sections only the locomotion task reads (out of the retarget stage's profile hash).
 TASK_SECTIONS = frozenset({"control", "commands", "rewards", "contacts"})

@@ -120,6 +120,12 @@ class Rewards(_Strict):
         gt=0,
         description="Air time in s beyond which a swing earns no more (None: no cap).",
     )
+    feet_air_time_negative: bool = Field(
+        default=False,
+        description="Keep the negative part of feet_air_time: a touchdown after a swing "
+        "shorter than `feet_air_time_target` costs weight * (T_air - target) (false: "
+        "max(0, ...), a short swing earns nothing and costs nothing).",
+    )
     task: TaskRewards = Field(description="Command-following rewards.")
     regularization: RegularizationRewards = Field(description="Stability and smoothness terms.")
     guidance: GuidanceRewards = Field(description="Motion-prior guidance rewards.")
