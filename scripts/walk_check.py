@@ -6,7 +6,8 @@ Usage: ``python scripts/walk_check.py policy:REF [--store artifacts] [--robust 3
    ``0:0; 2:0.5; 7:1.0; 12:1.0,0,0.3; 17:0`` (20 s). Per segment, over its last 3 s: mean
    forward speed (heading frame) and yaw rate against the command; in the 1.0 m/s
    segment (``feet_at_1_0``, the bar's) and the 0.5 m/s one (``feet_at_0_5``): lift-offs
-   per second of each foot and the median swing apex (sole height above the floor, m),
+   per second of each foot and the median swing apex (sole height above the floor, m);
+   as a diagnostic the same split into steps (swings of at least 0.2 s) and taps;
    and with GMP guidance the same of the reference's feet (its contacts as the gait
    reward reads them); whether it fell. With GMP guidance, per segment also the
    reference's mean forward speed and the robot's mean joint distance (L2, rad) to it.
@@ -37,11 +38,19 @@ SECONDS = 20.0
 LAST_S = 3.0
 
 
-def _swings(contact: np.ndarray, height: np.ndarray) -> tuple[int, list[float]]:
+#: A swing at least this long (s) counts as a step in the diagnostic split of the
+#: lift-offs (``steps_per_s`` / ``taps_per_s``); a G1 step on the retargeted data lasts
+#: 0.30-0.46 s (10th-90th percentile, ``scripts/gait_stats.py``).
+STEP_S = 0.2
+
+
+def _swings(contact: np.ndarray, height: np.ndarray) -> tuple[int, list[float], list[int]]:
+    """Lift-offs, and per completed swing its apex and its length in frames."""
     lifts = np.flatnonzero(contact[:-1] & ~contact[1:]) + 1
     downs = np.flatnonzero(~contact[:-1] & contact[1:]) + 1
-    apexes = [float(height[u : downs[downs > u][0]].max()) for u in lifts if (downs > u).any()]
-    return len(lifts), apexes
+    ends = [int(downs[downs > u][0]) for u in lifts if (downs > u).any()]
+    apexes = [float(height[u:e].max()) for u, e in zip(lifts, ends, strict=False)]
+    return len(lifts), apexes, [e - int(u) for u, e in zip(lifts, ends, strict=False)]
 
 
 def _feet(r, layout: FeatureLayout, soles: list[float], lo: int, hi: int, fps: float) -> dict:  # type: ignore[no-untyped-def]
@@ -52,17 +61,22 @@ def _feet(r, layout: FeatureLayout, soles: list[float], lo: int, hi: int, fps: f
     for f, name in enumerate(m.foot_names):
         k = m.keypoint_names.index(name)
         height = m.keypoint_pos[lo:hi, k, 2] - soles[f]
-        count, apexes = _swings(m.foot_contact[lo:hi, f], height)
+        count, apexes, lengths = _swings(m.foot_contact[lo:hi, f], height)
+        steps = [a for a, n in zip(apexes, lengths, strict=True) if n >= STEP_S * fps]
         feet[name] = {
             "liftoffs_per_s": round(count / seconds, 2),
             "swing_apex_median_m": round(float(np.median(apexes)), 3) if apexes else None,
+            # diagnostic: the lift-offs split into steps (swings >= STEP_S) and taps
+            "steps_per_s": round(len(steps) / seconds, 2),
+            "taps_per_s": round((len(apexes) - len(steps)) / seconds, 2),
+            "step_apex_median_m": round(float(np.median(steps)), 3) if steps else None,
         }
     if r.reference is not None:  # the reference's own stepping over the same window
         idx = tuple(layout.keypoint_names.index(name) for name in m.foot_names)
         raw = torch.as_tensor(r.reference[lo:hi], dtype=torch.float32)
         contact, height = (x.numpy() for x in reference_gait(layout, raw, idx, torch.tensor(soles)))
         for f, name in enumerate(m.foot_names):
-            count, _ = _swings(contact[:, f], height[:, f])
+            count, _, _ = _swings(contact[:, f], height[:, f])
             feet[name]["reference_liftoffs_per_s"] = round(count / seconds, 2)
             feet[name]["reference_contact_share"] = round(float(contact[:, f].mean()), 2)
     return feet
