@@ -119,6 +119,13 @@ def test_feet_air_time_negative_part(scene: Scene) -> None:
     assert t["feet_air_time"][1] == pytest.approx(20.0 * (0.4 - 0.3), rel=1e-5)
     env.command[0] = 0.0  # standing command: a touchdown neither pays nor costs
     assert env.rewards()["feet_air_time"][0] == 0.0
+    # a foot that stood on the floor at the last step too is no touchdown: its air time is
+    # this step's dt (the env adds it before the rewards), and it costs nothing
+    env.command[:] = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    env.air_time = torch.full((2, 2), env.dt)
+    env.last_filtered_contact = torch.ones(2, 2, dtype=torch.bool)
+    env.contact = torch.ones(2, 2, dtype=torch.bool)
+    assert env.rewards()["feet_air_time"].tolist() == [0.0, 0.0]
 
 
 def test_air_time_contact_filter_and_spurious_touchdowns(scene: Scene) -> None:

@@ -73,7 +73,10 @@ def _regularization_terms(env: LocomotionEnv, contact: torch.Tensor) -> dict[str
     """The paper's regularisation terms, air time and support (``contact``: filtered)."""
     rw = env.profile.rewards
     reg = rw.regularization
-    first_contact = (env.air_time > 0) & contact & env.seen_contact
+    # a touchdown: on the floor now (filtered), not at the last step, after a real contact
+    # since the reset. (``air_time > 0`` alone also held for every stance step, whose air
+    # time is this step's dt: harmless while the term had no negative part.)
+    first_contact = contact & ~env.last_filtered_contact & env.seen_contact & (env.air_time > 0)
     moving = env._moving()
     air_time = env.air_time
     if rw.feet_air_time_cap is not None:
