@@ -127,3 +127,16 @@ def test_a_later_profile_setting_at_its_default_keeps_the_profile_hash() -> None
     edited = base.model_copy(update={"rewards": on})
     assert edited.task_dict()["rewards"]["feet_air_time_negative"] is True
     assert edited.motion_dict() == base.motion_dict()
+    # a nested later setting (rewards.regularization.feet_force) likewise
+    assert "feet_force" not in base.task_dict()["rewards"]["regularization"]
+    reg = base.rewards.regularization.model_copy(
+        update={
+            "feet_force": base.rewards.regularization.feet_force.model_copy(
+                update={"weight": -0.01}
+            )
+        }
+    )
+    forced = base.model_copy(
+        update={"rewards": base.rewards.model_copy(update={"regularization": reg})}
+    )
+    assert forced.task_dict()["rewards"]["regularization"]["feet_force"]["weight"] == -0.01

@@ -101,6 +101,32 @@ def test_feet_air_time_and_no_fly(scene: Scene) -> None:
     assert t["no_fly"].tolist() == [0.0, 0.0] and t["feet_air_time"].tolist() == [0.0, 0.0]
 
 
+def test_feet_force_above_the_limit(scene: Scene) -> None:
+    reg = PROFILE.rewards.regularization.model_copy(
+        update={
+            "feet_force": PROFILE.rewards.regularization.feet_force.model_copy(
+                update={"weight": -0.01}
+            )
+        }
+    )
+    rewards = PROFILE.rewards.model_copy(update={"regularization": reg})
+    env = make(scene, PROFILE.model_copy(update={"rewards": rewards}))
+    place(env, *standing(env))
+    weight = float(scene.model.body_mass.sum()) * 9.81
+    limit = 1.5 * weight  # the profile's feet_force_limit, body weights
+    env.foot_force = torch.zeros(2, 2, 3)
+    env.foot_force[0, 0, 0] = limit + 200.0  # a landing 200 N above the limit
+    env.foot_force[0, 1, 0] = limit - 50.0  # below it: free
+    env.foot_force[1, :, 0] = 0.5 * weight  # standing on both feet
+    t = env.rewards()
+    assert t["feet_force"][0] == pytest.approx(-0.01 * 200.0, rel=1e-4)
+    assert t["feet_force"][1] == 0.0
+    # a penalty: the penalty curriculum scales it
+    env.config = env.config.model_copy(update={"penalty_ramp_steps": 10**9})
+    assert env.penalty_scale() < 1.0
+    assert env.rewards()["feet_force"][0] == pytest.approx(-2.0 * env.penalty_scale(), rel=1e-4)
+
+
 def test_feet_air_time_negative_part(scene: Scene) -> None:
     rewards = PROFILE.rewards.model_copy(
         update={"feet_air_time_negative": True, "feet_air_time_target": 0.3}

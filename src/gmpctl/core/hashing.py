@@ -35,13 +35,17 @@ def without_later_defaults(
     dumped: dict[str, Any], later: dict[str, dict[str, Any]]
 ) -> dict[str, Any]:
     """``dumped`` (a config's JSON dump, changed in place and returned) without the
-    settings of ``later`` (section -> setting -> default) that are at their default:
+    settings of ``later`` (section, dotted for a nested table -> setting -> default) that
+    are at their default:
     settings added after artifacts were first recorded stay out of the hashed config,
     so those artifacts keep their ids."""
     for section, defaults in later.items():
+        table: Any = dumped
+        for part in section.split("."):  # a dotted section names a nested table
+            table = table.get(part, {}) if isinstance(table, dict) else {}
         for key, default in defaults.items():
-            if dumped.get(section, {}).get(key, object()) == default:
-                del dumped[section][key]
+            if table.get(key, object()) == default:
+                del table[key]
     return dumped
 
 

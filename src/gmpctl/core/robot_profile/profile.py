@@ -176,11 +176,17 @@ class RobotProfile(_Strict):
 
     def json_dict(self) -> dict[str, Any]:
         """JSON-able view for ``gmpctl profiles show`` (the canonical dict plus its source)."""
-        return {"source": str(self._source) if self._source else None, **self.model_dump(mode="json")}
+        return {
+            "source": str(self._source) if self._source else None,
+            **self.model_dump(mode="json"),
+        }
 
 
 #: Profile settings added after profiles were first hashed (section -> setting -> default).
-LATER_SETTINGS: dict[str, dict[str, Any]] = {"rewards": {"feet_air_time_negative": False}}
+LATER_SETTINGS: dict[str, dict[str, Any]] = {
+    "rewards": {"feet_air_time_negative": False, "feet_force_limit": 1.5},
+    "rewards.regularization": {"feet_force": {"weight": 0.0, "sigma": None}},
+}
 
 #: Sections only the locomotion task reads (out of the retarget stage's profile hash).
 TASK_SECTIONS = frozenset({"control", "commands", "rewards", "contacts"})

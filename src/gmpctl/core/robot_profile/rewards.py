@@ -76,6 +76,11 @@ class RegularizationRewards(_Strict):
     self_collision: RewardTerm = Field(
         description="Penalty per contact between two of the robot's own bodies."
     )
+    feet_force: RewardTerm = Field(
+        default=RewardTerm(weight=0.0),
+        description="Penalty per N of each foot's net floor-contact force above "
+        "`rewards.feet_force_limit` body weights (stomping: landing impacts and bounces).",
+    )
     termination: RewardTerm = Field(description="Reward on early termination (not timeout).")
 
 
@@ -119,6 +124,11 @@ class Rewards(_Strict):
         default=None,
         gt=0,
         description="Air time in s beyond which a swing earns no more (None: no cap).",
+    )
+    feet_force_limit: float = Field(
+        default=1.5,
+        gt=0,
+        description="Foot contact force, in body weights, above which feet_force penalises.",
     )
     feet_air_time_negative: bool = Field(
         default=False,
