@@ -154,6 +154,29 @@ def test_feet_air_time_negative_part(scene: Scene) -> None:
     assert env.rewards()["feet_air_time"].tolist() == [0.0, 0.0]
 
 
+def test_feet_air_time_unfiltered_counts_a_one_step_bounce(scene: Scene) -> None:
+    rewards = PROFILE.rewards.model_copy(
+        update={
+            "feet_air_time_negative": True,
+            "feet_air_time_unfiltered": True,
+            "feet_air_time_target": 0.3,
+        }
+    )
+    env = make(scene, PROFILE.model_copy(update={"rewards": rewards}))
+    place(env, *standing(env))
+    env.command[:] = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    env.seen_contact = torch.ones(2, 2, dtype=torch.bool)
+    env.last_filtered_contact = torch.ones(2, 2, dtype=torch.bool)  # the filter saw no break
+    env.contact = torch.ones(2, 2, dtype=torch.bool)
+    # env 0: the left foot was off the floor at the last step only (a bounce: 2 steps of
+    # air time with this one's); env 1: both feet stood
+    env.last_contact = torch.tensor([[False, True], [True, True]])
+    env.air_time = torch.tensor([[0.04, 0.02], [0.02, 0.02]])
+    t = env.rewards()
+    assert t["feet_air_time"][0] == pytest.approx(20.0 * (0.04 - 0.3), rel=1e-5)
+    assert t["feet_air_time"][1] == 0.0
+
+
 def test_air_time_contact_filter_and_spurious_touchdowns(scene: Scene) -> None:
     env = make(scene)
     place(env, *standing(env))

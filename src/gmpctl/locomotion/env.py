@@ -62,7 +62,7 @@ from gmpctl.locomotion.observations import ObsLayout, obs_layout, observe
 from gmpctl.locomotion.randomization import init_randomization, push_intervals, randomize
 from gmpctl.locomotion.reference import ReferenceGenerator, advance_reference, check_reference
 from gmpctl.locomotion.reset import reset
-from gmpctl.locomotion.rewards import reward_terms
+from gmpctl.locomotion.rewards import reward_terms, update_contacts
 from gmpctl.locomotion.scene import Scene, build_scene
 from gmpctl.locomotion.start import StartStates
 
@@ -316,11 +316,7 @@ class LocomotionEnv(VecEnv):
         self.air_time += self.dt * self.seen_contact
         terms = self.rewards()
         self.lin_kernel_sum += self._lin_kernel
-        filtered = self.contact | self.last_contact
-        self.seen_contact |= filtered
-        self.air_time *= ~filtered
-        self.last_contact = self.contact
-        self.last_filtered_contact = filtered
+        update_contacts(self)
         up_z = -self.gravity_b[:, 2]
         fell = (
             (self.base_pos[:, 2] < self.config.min_base_height)

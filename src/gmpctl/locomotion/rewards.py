@@ -77,7 +77,11 @@ def _regularization_terms(env: LocomotionEnv, contact: torch.Tensor) -> dict[str
     # a touchdown: on the floor now (filtered), not at the last step, after a real contact
     # since the reset. (``air_time > 0`` alone also held for every stance step, whose air
     # time is this step's dt: harmless while the term had no negative part.)
-    first_contact = contact & ~env.last_filtered_contact & env.seen_contact & (env.air_time > 0)
+    if rw.feet_air_time_unfiltered:  # every break counts, a one-step bounce too
+        first_contact = env.contact & ~env.last_contact
+    else:
+        first_contact = contact & ~env.last_filtered_contact
+    first_contact = first_contact & env.seen_contact & (env.air_time > 0)
     moving = env._moving()
     air_time = env.air_time
     if rw.feet_air_time_cap is not None:
@@ -133,3 +137,14 @@ def _guidance_terms(
             -(p - ref[:, s["p_key"]]).norm(dim=1) / float(guid.keypoint_pos.sigma or 1.0)
         )
     return terms
+
+
+def update_contacts(env: LocomotionEnv) -> None:
+    """The feet's contact bookkeeping after a step's rewards: the filtered contact (now or
+    at the last step, legged_gym's), the feet seen on the floor since the reset, and the
+    air time, reset by a contact (a raw one with ``rewards.feet_air_time_unfiltered``)."""
+    filtered = env.contact | env.last_contact
+    env.seen_contact |= filtered
+    env.air_time *= ~(env.contact if env.profile.rewards.feet_air_time_unfiltered else filtered)
+    env.last_contact = env.contact
+    env.last_filtered_contact = filtered

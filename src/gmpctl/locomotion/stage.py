@@ -100,11 +100,8 @@ def run_train(
         raise SystemExit(0)
     done = int(history[-1]["iteration"]) if history else 0
     if history and done != config.ppo.max_iterations:  # stopped by --max-minutes, or a snapshot
-        trained = config.model_copy(
-            update={"ppo": config.ppo.model_copy(update={"max_iterations": done})}
-        )
-        inputs = [command] if init is None else [command, init]
-        run = replace(run, plan=_policy_plan(store, trained, opts.seed, plan.name, inputs))
+        inputs = [a for a in (command, init) if a is not None]
+        run = replace(run, plan=_trained_plan(store, config, opts.seed, plan.name, done, inputs))
     with run.draft(seed=opts.seed, device=opts.device, force=opts.force or opts.resume) as draft:
         infos = {"iterations": done, "history": history, "env": env.curriculum_state()}
         runner.save(str(draft.file("model.pt")), infos=infos)  # a checkpoint: resumable
@@ -153,6 +150,21 @@ def _policy_plan(
         config=recorded_config(config, seed),
         inputs=inputs,
     )
+
+
+def _trained_plan(
+    store: ArtifactStore,
+    config: TrainStageConfig,
+    seed: int,
+    name: str,
+    done: int,
+    inputs: list[Artifact],
+) -> Plan:
+    """The plan of a run that trained ``done`` iterations, whatever its budget was."""
+    trained = config.model_copy(
+        update={"ppo": config.ppo.model_copy(update={"max_iterations": done})}
+    )
+    return _policy_plan(store, trained, seed, name, inputs)
 
 
 def _keep_checkpoint(store: ArtifactStore, plan: Plan, folder: str, opts: RunOptions) -> None:

@@ -184,7 +184,11 @@ class RobotProfile(_Strict):
 
 #: Profile settings added after profiles were first hashed (section -> setting -> default).
 LATER_SETTINGS: dict[str, dict[str, Any]] = {
-    "rewards": {"feet_air_time_negative": False, "feet_force_limit": 1.5},
+    "rewards": {
+        "feet_air_time_negative": False,
+        "feet_air_time_unfiltered": False,
+        "feet_force_limit": 1.5,
+    },
     "rewards.regularization": {"feet_force": {"weight": 0.0, "sigma": None}},
 }
 

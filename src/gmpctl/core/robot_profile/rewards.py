@@ -130,6 +130,12 @@ class Rewards(_Strict):
         gt=0,
         description="Foot contact force, in body weights, above which feet_force penalises.",
     )
+    feet_air_time_unfiltered: bool = Field(
+        default=False,
+        description="feet_air_time on the raw foot contacts: every break in contact is a "
+        "swing, a one-step bounce too (false: contact-filtered, a contact now or at the "
+        "last step counts, so a one-step break is no swing).",
+    )
     feet_air_time_negative: bool = Field(
         default=False,
         description="Keep the negative part of feet_air_time: a touchdown after a swing "
