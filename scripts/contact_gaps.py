@@ -58,8 +58,7 @@ def contact_gaps(store: ArtifactStore, ref: str) -> dict:
         return {"policy": art.ref, "fell_at_once": True}
     r = rec[0]
     m = r.motion
-    model = build_scene(load_robot_profile(m.metadata.get("profile", "unitree_g1"))).model
-    weight = float(model.body_mass.sum()) * float(-model.opt.gravity[2])
+    weight = build_scene(load_robot_profile(m.metadata.get("profile", "unitree_g1"))).body_weight
     force = np.asarray(r.foot_force) / weight
     out: dict = {"policy": art.ref, "body_weight_N": round(weight, 1), "segments": {}}
     for label, (t0, t1) in SEGMENTS.items():

@@ -107,16 +107,16 @@ def _regularization_terms(env: LocomotionEnv, contact: torch.Tensor) -> dict[str
         "feet_air_time": reg.feet_air_time.weight * air,
         "no_fly": reg.no_fly.weight * support,
         "self_collision": reg.self_collision.weight * env.self_contacts,
-        "feet_force": reg.feet_force.weight * _excess_force(env),
+        "feet_force": reg.feet_force.weight * _excess_force(env)
+        if reg.feet_force.weight  # off in the shipped profile: no work per step
+        else torch.zeros(env.num_envs),
     }
 
 
 def _excess_force(env: LocomotionEnv) -> torch.Tensor:
     """``(B,)`` sum over the feet of their net contact force above
     ``rewards.feet_force_limit`` body weights of the (nominal) model, N."""
-    model = env.scene.model
-    body_weight = float(model.body_mass.sum()) * float(-model.opt.gravity[2])
-    limit = env.profile.rewards.feet_force_limit * body_weight
+    limit = env.profile.rewards.feet_force_limit * env.scene.body_weight
     return (env.foot_force.norm(dim=-1) - limit).clamp(min=0.0).sum(dim=1)
 
 

@@ -33,6 +33,11 @@ class Scene:
     index: MujocoIndex
     sensors: SensorLayout
 
+    @property
+    def body_weight(self) -> float:
+        """The robot's weight in the nominal model (its bodies' masses times gravity), N."""
+        return float(self.model.body_mass.sum()) * float(-self.model.opt.gravity[2])
+
 
 def _bodies(spec: Any, patterns: list[str]) -> list[str]:
     names = [b.name for b in spec.bodies if b.name]

@@ -138,10 +138,7 @@ def _policy_plan(
     name: str,
     inputs: list[Artifact],
 ) -> Plan:
-    """The store's plan of the policy artifact. A run written before its budget was spent
-    (``--max-minutes``) or as a snapshot is planned with ``max_iterations`` = the
-    iterations it trained: its id says how far it got, so a resumed run that trains on
-    is another artifact (with its own evaluations), never the same id with new weights."""
+    """The store's plan of the policy artifact."""
     return store.plan(
         kind="policy",
         name=name,
@@ -160,7 +157,11 @@ def _trained_plan(
     done: int,
     inputs: list[Artifact],
 ) -> Plan:
-    """The plan of a run that trained ``done`` iterations, whatever its budget was."""
+    """The plan of a run that trained ``done`` iterations, whatever its budget was: a run
+    written before its budget was spent (``--max-minutes``) or as a snapshot is planned
+    with ``max_iterations`` = the iterations it trained. Its id says how far it got, so a
+    resumed run that trains on is another artifact (with its own evaluations), never the
+    same id with new weights."""
     trained = config.model_copy(
         update={"ppo": config.ppo.model_copy(update={"max_iterations": done})}
     )
