@@ -13,6 +13,9 @@ Usage: ``python scripts/walk_check.py policy:REF [--store artifacts] [--robust 3
    reference's mean forward speed and the robot's mean joint distance (L2, rad) to it.
 2. ``--robust N`` rollouts of the same schedule *with* the training's domain
    randomisation, pushes and observation noise: how many fell.
+3. ``--spread K``: K more deterministic rollouts, each from other start noise (the
+   default pose's joint noise and heading): the share of them meeting each criterion and
+   min / median / max of the bar's figures, to tell a met criterion from a lucky one.
 
 Prints one JSON object with the figures and, per criterion, whether it is met.
 """
@@ -82,21 +85,9 @@ def _feet(r, layout: FeatureLayout, soles: list[float], lo: int, hi: int, fps: f
     return feet
 
 
-def check(store: ArtifactStore, ref: str, robust: int, seed: int = 0) -> dict:
-    art = store.resolve(ref, "policy")
-    items = parse_schedule(SCHEDULE)
-    fps = 50.0
-    frames = round(SECONDS * fps)
-    commands = schedule_frames(items, frames, fps).numpy()
-    rec = roll_out(store, art, commands[None].astype(np.float64), seed=seed)
-    out: dict = {
-        "policy": art.ref,
-        "schedule": SCHEDULE,
-        "env_steps": art.manifest.metrics.get("env_steps"),
-    }
-    if not rec:
-        return {**out, "fell_at_once": True, "walks": False}
-    r = rec[0]
+def _figures(r, items: list, frames: int, fps: float) -> dict:  # type: ignore[no-untyped-def]
+    """One rollout's figures: per segment (last 3 s) forward speed and yaw rate (and the
+    reference's), the feet at 1.0 and 0.5 m/s, whether it fell."""
     m = r.motion
     layout = FeatureLayout.of(m)
     feats = motion_to_features(m)
@@ -125,29 +116,24 @@ def check(store: ArtifactStore, ref: str, robust: int, seed: int = 0) -> dict:
         segments.append(seg)
     profile = load_robot_profile(m.metadata.get("profile", "unitree_g1"))
     soles = [f.sole_height for f in (profile.feet.left, profile.feet.right)]
-    feet = _feet(r, layout, soles, round(7 * fps), min(round(12 * fps), n), fps)
-    feet_slow = _feet(r, layout, soles, round(2 * fps), min(round(7 * fps), n), fps)
-    out.update(
-        {
-            "fell": r.fell,
-            "seconds": round(n / fps, 2),
-            "segments": segments,
-            "feet_at_1_0": feet,
-            "feet_at_0_5": feet_slow,
-        }
-    )
-    if robust:
-        many = roll_out(
-            store, art, np.repeat(commands[None], robust, 0), seed=seed, randomized=True
-        )
-        falls = sum(x.fell for x in many) + (robust - len(many))
-        out["robust"] = {"rollouts": robust, "falls": int(falls)}
+    return {
+        "fell": r.fell,
+        "seconds": round(n / fps, 2),
+        "segments": segments,
+        "feet_at_1_0": _feet(r, layout, soles, round(7 * fps), min(round(12 * fps), n), fps),
+        "feet_at_0_5": _feet(r, layout, soles, round(2 * fps), min(round(7 * fps), n), fps),
+    }
+
+
+def _criteria(fig: dict) -> dict[str, bool]:
+    """The bar's criteria met by one deterministic rollout's figures."""
 
     def seg(i: int) -> dict:
-        return segments[i] if i < len(segments) else {}
+        return fig["segments"][i] if i < len(fig["segments"]) else {}
 
-    ok = {
-        "no_fall": not r.fell,
+    feet = fig["feet_at_1_0"]
+    return {
+        "no_fall": not fig["fell"],
         "vx_0_5": abs(seg(1).get("vx_mean", 9) - 0.5) <= 0.1,
         "vx_1_0": abs(seg(2).get("vx_mean", 9) - 1.0) <= 0.1,
         "yaw_0_3": abs(seg(3).get("yaw_rate_mean", 9) - 0.3) <= 0.1,
@@ -155,8 +141,64 @@ def check(store: ArtifactStore, ref: str, robust: int, seed: int = 0) -> dict:
         "alternates": all(0.8 <= v["liftoffs_per_s"] <= 2.5 for v in feet.values()),
         "swing_3cm": all((v["swing_apex_median_m"] or 0) >= 0.03 for v in feet.values()),
     }
+
+
+def _spread(figs: list[dict]) -> dict:
+    """Over several deterministic rollouts (other start noise): the share of them meeting
+    each criterion, and min / median / max of the bar's figures."""
+    crit = [_criteria(f) for f in figs]
+    share = {k: round(sum(c[k] for c in crit) / len(crit), 2) for k in crit[0]}
+
+    def stats(values: list[float]) -> list[float]:
+        return [round(float(q), 3) for q in np.quantile(values, [0.0, 0.5, 1.0])] if values else []
+
+    def seg(key: str, i: int) -> list[float]:
+        return stats([f["segments"][i][key] for f in figs if key in f["segments"][i]])
+
+    lift = {
+        foot: stats([f["feet_at_1_0"][foot]["liftoffs_per_s"] for f in figs])
+        for foot in figs[0]["feet_at_1_0"]
+    }
+    return {
+        "rollouts": len(figs),
+        "criteria_share": share,
+        "walks_share": round(sum(all(c.values()) for c in crit) / len(crit), 2),
+        "vx_at_0_5": seg("vx_mean", 1),
+        "vx_at_1_0": seg("vx_mean", 2),
+        "yaw_under_0_3": seg("yaw_rate_mean", 3),
+        "vx_at_stop": seg("vx_mean", 4),
+        "liftoffs_per_s_at_1_0": lift,
+    }
+
+
+def check(store: ArtifactStore, ref: str, robust: int, seed: int = 0, spread: int = 0) -> dict:
+    art = store.resolve(ref, "policy")
+    items = parse_schedule(SCHEDULE)
+    fps = 50.0
+    frames = round(SECONDS * fps)
+    commands = schedule_frames(items, frames, fps).numpy()
+    rec = roll_out(store, art, commands[None].astype(np.float64), seed=seed)
+    out: dict = {
+        "policy": art.ref,
+        "schedule": SCHEDULE,
+        "env_steps": art.manifest.metrics.get("env_steps"),
+    }
+    if not rec:
+        return {**out, "fell_at_once": True, "walks": False}
+    fig = _figures(rec[0], items, frames, fps)
+    out.update(fig)
+    ok = _criteria(fig)
     if robust:
-        ok["robust_no_fall"] = out["robust"]["falls"] == 0
+        many = roll_out(
+            store, art, np.repeat(commands[None], robust, 0), seed=seed, randomized=True
+        )
+        falls = sum(x.fell for x in many) + (robust - len(many))
+        out["robust"] = {"rollouts": robust, "falls": int(falls)}
+        ok["robust_no_fall"] = falls == 0
+    if spread:  # the same deterministic rollout from other start noise: is the bar luck?
+        more = roll_out(store, art, np.repeat(commands[None], spread, 0), seed=seed + 1)
+        figs = [_figures(x, items, frames, fps) for x in more]
+        out["spread"] = _spread(figs) | {"lost": spread - len(figs)}
     out["criteria"] = ok
     out["walks"] = all(ok.values())
     return out
@@ -168,8 +210,12 @@ def main() -> None:
     parser.add_argument("--store", type=Path, default=Path("artifacts"))
     parser.add_argument("--robust", type=int, default=32)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--spread", type=int, default=0, help="also N more deterministic rollouts (start noise)"
+    )
     args = parser.parse_args()
-    print(json.dumps(check(ArtifactStore(args.store), args.ref, args.robust, args.seed)))
+    store = ArtifactStore(args.store)
+    print(json.dumps(check(store, args.ref, args.robust, args.seed, args.spread)))
 
 
 if __name__ == "__main__":

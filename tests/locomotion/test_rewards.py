@@ -14,6 +14,7 @@ from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.config import Randomization, TaskConfig
 from gmpctl.locomotion.env import LocomotionEnv
 from gmpctl.locomotion.reference import reference_from_artifact
+from gmpctl.locomotion.rewards import update_contacts
 from gmpctl.locomotion.scene import Scene, build_scene
 
 PROFILE = load_robot_profile("unitree_g1")
@@ -175,6 +176,52 @@ def test_feet_air_time_unfiltered_counts_a_one_step_bounce(scene: Scene) -> None
     t = env.rewards()
     assert t["feet_air_time"][0] == pytest.approx(20.0 * (0.04 - 0.3), rel=1e-5)
     assert t["feet_air_time"][1] == 0.0
+
+
+def _with_weights(**weights: float) -> RobotProfile:
+    reg = PROFILE.rewards.regularization
+    reg = reg.model_copy(
+        update={k: getattr(reg, k).model_copy(update={"weight": w}) for k, w in weights.items()}
+    )
+    return PROFILE.model_copy(
+        update={"rewards": PROFILE.rewards.model_copy(update={"regularization": reg})}
+    )
+
+
+def test_flight_and_feet_bounce_on_raw_contacts(scene: Scene) -> None:
+    assert "flight" not in make(scene).rewards()  # weight 0 in the shipped profile: no term
+    env = make(scene, _with_weights(flight=-30.0, feet_bounce=-20.0))
+    place(env, *standing(env))
+    env.command[:] = 0.0  # both count whatever the command
+    env.seen_contact = torch.ones(2, 2, dtype=torch.bool)
+    # env 0: neither foot on the floor now (a hop), though the filter still sees contact;
+    # env 1: the left foot is back after one step off (a bounce), the right after 0.1 s
+    # off (a swing, no bounce)
+    env.contact = torch.tensor([[False, False], [True, True]])
+    env.last_contact = torch.tensor([[True, True], [False, False]])
+    env.raw_air_time = torch.tensor([[0.0, 0.0], [0.02, 0.1]])
+    t = env.rewards()
+    assert t["flight"].tolist() == [-30.0, 0.0]
+    assert t["feet_bounce"].tolist() == [0.0, -20.0]
+    # two steps off is a bounce too (feet_bounce_air 0.04 s); no flight before both feet
+    env.raw_air_time = torch.tensor([[0.0, 0.0], [0.04, 0.04]])
+    env.seen_contact = torch.tensor([[False, True], [True, True]])
+    t = env.rewards()
+    assert t["flight"].tolist() == [0.0, 0.0]
+    assert t["feet_bounce"].tolist() == [0.0, -40.0]
+
+
+def test_raw_air_time_counts_the_steps_off_the_floor(scene: Scene) -> None:
+    env = make(scene)
+    place(env, *standing(env))
+    env.raw_air_time = torch.zeros(2, 2)
+    for contact in ([False, True], [False, True], [True, True]):
+        # at this step's reward, raw_air_time is the time off up to the last step
+        seen = env.raw_air_time.clone()
+        env.contact = torch.tensor([contact, [True, True]])
+        update_contacts(env)
+    assert seen[0].tolist() == pytest.approx([2 * env.dt, 0.0])
+    assert env.raw_air_time.tolist() == [[0.0, 0.0], [0.0, 0.0]]
 
 
 def test_air_time_contact_filter_and_spurious_touchdowns(scene: Scene) -> None:

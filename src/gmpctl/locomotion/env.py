@@ -153,7 +153,8 @@ class LocomotionEnv(VecEnv):
         z = lambda *s: torch.zeros(*s)  # noqa: E731
         self.actions, self.last_actions, self.last_last_actions = z(n, j), z(n, j), z(n, j)
         self.last_dof_vel = z(n, j)
-        self.air_time, self.last_contact = z(n, 2), torch.zeros(n, 2, dtype=torch.bool)
+        self.air_time, self.raw_air_time = z(n, 2), z(n, 2)
+        self.last_contact = torch.zeros(n, 2, dtype=torch.bool)
         self.seen_contact = torch.zeros(n, 2, dtype=torch.bool)
         self.last_filtered_contact = torch.zeros(n, 2, dtype=torch.bool)
         self.command = z(n, 3)

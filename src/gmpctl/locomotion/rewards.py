@@ -110,7 +110,24 @@ def _regularization_terms(env: LocomotionEnv, contact: torch.Tensor) -> dict[str
         "feet_force": reg.feet_force.weight * _excess_force(env)
         if reg.feet_force.weight  # off in the shipped profile: no work per step
         else torch.zeros(env.num_envs),
-    }
+    } | _bounce_terms(env)
+
+
+def _bounce_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
+    """Flight and bounces on the raw contacts (profile weights 0: the terms are left out).
+    Flight: neither foot on the floor, both seen on it since the reset. A bounce: a raw
+    touchdown after at most ``rewards.feet_bounce_air`` s off the floor."""
+    rw = env.profile.rewards
+    reg = rw.regularization
+    terms: dict[str, torch.Tensor] = {}
+    if reg.flight.weight:
+        flight = (~env.contact & env.seen_contact).all(dim=1)
+        terms["flight"] = reg.flight.weight * flight.float()
+    if reg.feet_bounce.weight:
+        off = env.raw_air_time
+        bounce = env.contact & ~env.last_contact & (off > 0) & (off <= rw.feet_bounce_air + 1e-6)
+        terms["feet_bounce"] = reg.feet_bounce.weight * bounce.sum(dim=1).float()
+    return terms
 
 
 def _excess_force(env: LocomotionEnv) -> torch.Tensor:
@@ -141,10 +158,12 @@ def _guidance_terms(
 
 def update_contacts(env: LocomotionEnv) -> None:
     """The feet's contact bookkeeping after a step's rewards: the filtered contact (now or
-    at the last step, legged_gym's), the feet seen on the floor since the reset, and the
-    air time, reset by a contact (a raw one with ``rewards.feet_air_time_unfiltered``)."""
+    at the last step, legged_gym's), the feet seen on the floor since the reset, the air
+    time, reset by a contact (a raw one with ``rewards.feet_air_time_unfiltered``), and the
+    time each foot has been off the floor on its raw contacts (``raw_air_time``)."""
     filtered = env.contact | env.last_contact
     env.seen_contact |= filtered
     env.air_time *= ~(env.contact if env.profile.rewards.feet_air_time_unfiltered else filtered)
+    env.raw_air_time = (env.raw_air_time + env.dt) * ~env.contact  # off since the last contact
     env.last_contact = env.contact
     env.last_filtered_contact = filtered

@@ -188,8 +188,13 @@ LATER_SETTINGS: dict[str, dict[str, Any]] = {
         "feet_air_time_negative": False,
         "feet_air_time_unfiltered": False,
         "feet_force_limit": 1.5,
+        "feet_bounce_air": 0.04,
     },
-    "rewards.regularization": {"feet_force": {"weight": 0.0, "sigma": None}},
+    "rewards.regularization": {
+        "feet_force": {"weight": 0.0, "sigma": None},
+        "flight": {"weight": 0.0, "sigma": None},
+        "feet_bounce": {"weight": 0.0, "sigma": None},
+    },
 }
 
 #: Sections only the locomotion task reads (out of the retarget stage's profile hash).

@@ -81,6 +81,17 @@ class RegularizationRewards(_Strict):
         description="Penalty per N of each foot's net floor-contact force above "
         "`rewards.feet_force_limit` body weights (stomping: landing impacts and bounces).",
     )
+    flight: RewardTerm = Field(
+        default=RewardTerm(weight=0.0),
+        description="Penalty per step with neither foot on the floor (raw contacts, after "
+        "both feet have touched it since the reset): a hop; a walk never needs one.",
+    )
+    feet_bounce: RewardTerm = Field(
+        default=RewardTerm(weight=0.0),
+        description="Penalty per raw touchdown after a break in the foot's contact of at "
+        "most `rewards.feet_bounce_air` s: a foot bouncing off the floor, which the "
+        "contact-filtered terms never see.",
+    )
     termination: RewardTerm = Field(description="Reward on early termination (not timeout).")
 
 
@@ -129,6 +140,12 @@ class Rewards(_Strict):
         default=1.5,
         gt=0,
         description="Foot contact force, in body weights, above which feet_force penalises.",
+    )
+    feet_bounce_air: float = Field(
+        default=0.04,
+        gt=0,
+        description="Longest break in a foot's raw contact, s, that feet_bounce counts as a "
+        "bounce (0.04: one or two 20 ms policy steps).",
     )
     feet_air_time_unfiltered: bool = Field(
         default=False,
