@@ -75,6 +75,10 @@ def test_a_run_stopped_by_its_time_budget_is_its_own_artifact(
     # the same command again would empty the unfinished run's folder: refused
     with pytest.raises(InputError, match="--resume"):
         run_train(command.ref, budget, store, opts=opts)
+    # --max-minutes is the command's own budget: resumed with it again, the run trains on
+    # (it counted the run's total wall time, so a resumed run stopped at once)
+    more, _ = run_train(command.ref, budget, store, opts=replace(opts, resume=True))
+    assert more.manifest.metrics["iterations"] > done
     monkeypatch.undo()
     full, reused = run_train(command.ref, _config(10), store, opts=replace(opts, resume=True))
     assert not reused and full.manifest.metrics["iterations"] == 10

@@ -42,7 +42,10 @@ class PPOSettings(PPOBase):
 
     max_iterations: int = Field(default=1500, ge=1, description="PPO iterations.")
     max_minutes: float | None = Field(
-        default=None, gt=0, description="Stop after the chunk that passes this wall time."
+        default=None,
+        gt=0,
+        description="Stop after the chunk that passes this many minutes of this command's "
+        "wall time (a resumed run gets them afresh).",
     )
     warm_start_std: float | None = Field(
         default=None,
@@ -191,9 +194,10 @@ def train_policy(
             if config.warm_start_std is not None:
                 set_action_std(runner, config.warm_start_std)
         resumed_from = done
-        began_all = time.perf_counter() - (history[-1]["wall_s"] if history else 0.0)
+        began_now = time.perf_counter()  # --max-minutes: this invocation's budget
+        began_all = began_now - (history[-1]["wall_s"] if history else 0.0)
         while done < config.max_iterations:
-            if config.max_minutes and time.perf_counter() - began_all > 60 * config.max_minutes:
+            if config.max_minutes and time.perf_counter() - began_now > 60 * config.max_minutes:
                 break
             n = min(config.checkpoint_every, config.max_iterations - done)
             began = time.perf_counter()
