@@ -4,7 +4,7 @@ with its weight (and kernel width)."""
 from __future__ import annotations
 
 import sys
-from typing import Annotated
+from typing import Annotated, Any
 
 from pydantic import (
     AfterValidator,
@@ -38,6 +38,11 @@ def _tracking(term: RewardTerm) -> RewardTerm:
 
 
 TrackingTerm = Annotated[RewardTerm, AfterValidator(_tracking)]
+
+
+def _off(description: str) -> Any:
+    """A term that is off (weight 0) unless the profile gives it a weight."""
+    return Field(default=RewardTerm(weight=0.0), description=description)
 
 
 class TaskRewards(_Strict):
@@ -76,19 +81,16 @@ class RegularizationRewards(_Strict):
     self_collision: RewardTerm = Field(
         description="Penalty per contact between two of the robot's own bodies."
     )
-    feet_force: RewardTerm = Field(
-        default=RewardTerm(weight=0.0),
-        description="Penalty per N of each foot's net floor-contact force above "
+    feet_force: RewardTerm = _off(
+        "Penalty per N of each foot's net floor-contact force above "
         "`rewards.feet_force_limit` body weights (stomping: landing impacts and bounces).",
     )
-    flight: RewardTerm = Field(
-        default=RewardTerm(weight=0.0),
-        description="Penalty per step with neither foot on the floor (raw contacts, after "
+    flight: RewardTerm = _off(
+        "Penalty per step with neither foot on the floor (raw contacts, after "
         "both feet have touched it since the reset): a hop; a walk never needs one.",
     )
-    feet_bounce: RewardTerm = Field(
-        default=RewardTerm(weight=0.0),
-        description="Penalty per raw touchdown after a break in the foot's contact of at "
+    feet_bounce: RewardTerm = _off(
+        "Penalty per raw touchdown after a break in the foot's contact of at "
         "most `rewards.feet_bounce_air` s: a foot bouncing off the floor, which the "
         "contact-filtered terms never see.",
     )
@@ -99,18 +101,16 @@ class GaitRewards(_Strict):
     """Rewards for stepping when and where the gait source steps (the prior's reference,
     or a fixed clock for the baseline): :mod:`gmpctl.locomotion.gait`."""
 
-    contact_match: RewardTerm = Field(
-        default=RewardTerm(weight=0.0),
-        description="Fraction of feet whose (filtered) floor contact equals the gait's.",
+    contact_match: RewardTerm = _off(
+        "Fraction of feet whose (filtered) floor contact equals the gait's.",
     )
     foot_height: RewardTerm = Field(
         default=RewardTerm(weight=0.0, sigma=0.0025),
         description="exp(-sum_f (h_f - h_ref_f)^2 / sigma): sole heights above the floor "
         "against the gait's (m^2).",
     )
-    timing: RewardTerm = Field(
-        default=RewardTerm(weight=0.0),
-        description="Per contact event out of the gait's phase (a lift-off while the gait's "
+    timing: RewardTerm = _off(
+        "Per contact event out of the gait's phase (a lift-off while the gait's "
         "foot is in stance, a touch-down while it swings; contact-filtered): a penalty "
         "(negative weight).",
     )
