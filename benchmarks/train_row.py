@@ -3,16 +3,21 @@
 Usage::
 
     python benchmarks/train_row.py --store artifacts --guidance gmp|none|clock|amp \\
-        [--seed 0] [--env-steps 20e6] [--num-envs 1024] [--threads 2] [--command REF] \\
-        [--extra "--no-gait"]
+        [--config configs/g1_none.toml] [--seed 0] [--env-steps 20e6] [--num-envs 1024] \\
+        [--threads 2] [--command REF] [--extra "--no-gait"] [--name NAME]
+    python benchmarks/train_row.py --store artifacts --score policy:REF   # score only
 
-Trains ``gmpctl train`` with the shipped settings for the given environment-step
-budget (iterations = steps / (num_envs * 24)), then prints one JSON object: the
-training's env steps and steps/s, the env steps at which the episode length first
-reached 5 / 10 / 15 s, ``scripts/walk_check.py``'s figures (does it walk under the issue's
-schedule, and does it survive 32 randomised episodes) and ``gmpctl eval``'s paper-protocol
-figures (JFID, KFID, JDTW, KDTW, MELV). Every row of the README's table is one run of
-this script; rerun it to check a row.
+Trains ``gmpctl train`` for the given environment-step budget (iterations = steps /
+(num_envs * 24)) with the shipped settings or those of ``--config`` (a ``gmpctl train``
+config file; ``--guidance`` and ``--num-envs`` override it), then prints one JSON
+object: the training's env steps and steps/s, the env steps at which the episode length
+first reached 5 / 10 / 15 s, ``scripts/walk_check.py``'s figures (does it walk under the
+issue's schedule, does it survive 32 randomised episodes, and the spread of its figures
+over 8 more deterministic rollouts) and ``gmpctl eval``'s paper-protocol figures (JFID,
+KFID, JDTW, KDTW, MELV) against the motion at the root of the policy's lineage, the
+100STYLE FW clips excluded. ``--score`` skips the training and scores a stored policy.
+Every row of the README's table is one run of this script; rerun it to check a row
+(set ``OMP_NUM_THREADS=1`` for rollout figures that repeat exactly).
 """
 
 from __future__ import annotations
@@ -40,25 +45,34 @@ def _gmpctl(args: list[str]) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--store", default="artifacts")
-    parser.add_argument("--guidance", default="gmp", choices=["gmp", "none", "clock", "amp"])
+    parser.add_argument("--guidance", default=None, choices=["gmp", "none", "clock", "amp"])
+    parser.add_argument("--config", default=None, help="a `gmpctl train` config file")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--env-steps", type=float, default=20e6)
-    parser.add_argument("--num-envs", type=int, default=1024)
+    parser.add_argument("--num-envs", type=int, default=None)
     parser.add_argument("--threads", type=int, default=0)
     parser.add_argument("--command", default="command:unitree_g1")
     parser.add_argument("--extra", default="", help="more `gmpctl train` options")
     parser.add_argument("--name", default=None)
+    parser.add_argument("--score", default=None, help="score this stored policy, no training")
     args = parser.parse_args()
-    iterations = math.ceil(args.env_steps / (args.num_envs * STEPS_PER_ENV))
-    name = args.name or f"g1-{args.guidance}-s{args.seed}"
+    row = _score(args.store, args.score) if args.score else _train_and_score(args)
+    print(json.dumps(row))
+
+
+def _train_and_score(args: argparse.Namespace) -> dict:
+    num_envs = args.num_envs or _config_num_envs(args.config) or 1024
+    iterations = math.ceil(args.env_steps / (num_envs * STEPS_PER_ENV))
+    guidance = args.guidance or _config_guidance(args.config) or "gmp"
+    name = args.name or f"g1-{guidance}-s{args.seed}"
+    options = ["--config", args.config] if args.config else []
+    options += ["--guidance", args.guidance] if args.guidance else []
+    options += ["--num-envs", str(args.num_envs)] if args.num_envs else []
     train = _gmpctl(
         [
             "train",
             args.command,
-            "--guidance",
-            args.guidance,
-            "--num-envs",
-            str(args.num_envs),
+            *options,
             "--max-iterations",
             str(iterations),
             "--threads",
@@ -72,11 +86,16 @@ def main() -> None:
             *shlex.split(args.extra),
         ]
     )
-    ref = train["ref"]
+    return {"guidance": guidance, "seed": args.seed, **_score(args.store, train["ref"])}
+
+
+def _score(store_path: str, ref: str) -> dict:
     from gmpctl.core.store import ArtifactStore
 
-    store = ArtifactStore(args.store)
-    history = store.resolve(ref).manifest.metrics["history"]
+    store = ArtifactStore(store_path)
+    art = store.resolve(ref, "policy")
+    metrics = art.manifest.metrics
+    history = metrics["history"]
     reached = {}
     for bar in (5, 10, 15):
         hit = [h["env_steps"] for h in history if h.get("episode_length_s", 0) >= bar]
@@ -84,22 +103,33 @@ def main() -> None:
     sys.path.insert(0, str(ROOT / "scripts"))
     from walk_check import check
 
-    walk = check(store, ref, robust=32)
-    ev = _gmpctl(["eval", ref, "--exclude-reference-clip", "*FW*", "--store", args.store])
-    print(
-        json.dumps(
-            {
-                "ref": ref,
-                "guidance": args.guidance,
-                "seed": args.seed,
-                "env_steps": train["env_steps"],
-                "steps_per_s": train["final"].get("steps_per_s"),
-                "episode_length_reached_at": reached,
-                "walk_check": walk,
-                "eval": ev,
-            }
-        )
-    )
+    walk = check(store, art.ref, robust=32, spread=8)
+    ev = _gmpctl(["eval", art.ref, "--exclude-reference-clip", "*FW*", "--store", store_path])
+    return {
+        "ref": art.ref,
+        "env_steps": metrics.get("env_steps"),
+        "steps_per_s": (metrics.get("final") or {}).get("steps_per_s"),
+        "episode_length_reached_at": reached,
+        "walk_check": walk,
+        "eval": ev,
+    }
+
+
+def _config_table(path: str | None) -> dict:
+    if path is None:
+        return {}
+    import tomllib
+
+    with open(path, "rb") as f:
+        return tomllib.load(f)
+
+
+def _config_num_envs(path: str | None) -> int | None:
+    return _config_table(path).get("ppo", {}).get("num_envs")
+
+
+def _config_guidance(path: str | None) -> str | None:
+    return _config_table(path).get("task", {}).get("guidance")
 
 
 if __name__ == "__main__":

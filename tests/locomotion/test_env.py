@@ -237,3 +237,33 @@ def test_gait_preview_needs_a_gait_source_and_valid_frames(scene: Scene) -> None
         make(scene, 1, gait_preview=(5,))
     with pytest.raises(ValueError, match="increasing frame counts"):
         TaskConfig(gait_preview=(10, 5))
+
+
+def test_gait_phase_shows_the_reference_phase_where_the_clock_shows_its_own(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+    ref = reference_from_artifact(store, command, 2)
+    env = make(scene, 2, reference=ref, gait_phase=True, gait_preview=(4, 8))
+    env.to_resample[:] = 10**6
+    names = [name for name, _ in env.obs_layout.policy]
+    assert names[-3:] == ["gait", "clock_phase", "gait_preview"]
+    from gmpctl.locomotion.gait import reference_gait
+    from gmpctl.locomotion.observations import reference_phase
+
+    start = env.gait_phase.elapsed.clone()  # type: ignore[union-attr]
+    for _ in range(5):
+        env.step(torch.zeros(2, 21))
+    tracker = env.gait_phase
+    assert tracker is not None
+    contact, _ = reference_gait(ref.layout, ref.raw(), env.foot_key, env.sole)
+    assert torch.equal(tracker.stance, contact[:, 0])  # the frame the robot follows next
+    assert (tracker.elapsed <= start + 5).all()
+    angle = 2 * torch.pi * reference_phase(env)
+    at = sum(size for name, size in env.obs_layout.policy[: names.index("clock_phase")])
+    torch.testing.assert_close(
+        env.get_observations()["policy"][:, at : at + 2],
+        torch.stack((torch.sin(angle), torch.cos(angle)), 1),
+    )
+    with pytest.raises(ValueError, match="gait_phase needs the GMP reference"):
+        TaskConfig(guidance="clock", gait_phase=True)

@@ -77,3 +77,53 @@ def test_timing_mismatch_counts_out_of_phase_events_only() -> None:
     # 2: left touches down in stance (0); right's first landing since reset (not seen: 0)
     # 3: left touches down in stance (0), right stays down (0)
     assert m.tolist() == [1.0, 1.0, 0.0, 0.0]
+
+
+def test_gait_phase_follows_touch_downs_and_lift_offs() -> None:
+    dt = 0.02
+    tracker = gait.GaitPhase(2, dt)  # defaults: 0.8 s clock, 22 stance and 18 swing frames
+    ids = torch.arange(2)
+    tracker.reset(ids, torch.tensor([True, False]))
+    torch.testing.assert_close(tracker.phase(), torch.tensor([0.0, 0.55]))
+    for _ in range(11):  # half the default stance, the same frames into the swing
+        tracker.update(ids, torch.tensor([True, False]))
+    expected = torch.tensor([0.55 * 11 / 22, 0.55 + 0.45 * 11 / 18])
+    torch.testing.assert_close(tracker.phase(), expected)
+    # env 0 lifts off after 12 stance frames: phase 0.55, and its stance estimate is 12
+    tracker.update(ids, torch.tensor([False, False]))
+    assert tracker.phase()[0] == pytest.approx(0.55)
+    assert tracker.length[0].tolist() == [18.0, 12.0]
+    # past its expected end a phase approaches, never reaches, the next event's phase
+    for _ in range(40):
+        tracker.update(ids, torch.tensor([False, False]))
+    assert 0.95 < float(tracker.phase()[1]) < 1.0
+    # env 1 touches down after a 53-frame swing: phase 0, swing estimate 53
+    tracker.update(ids, torch.tensor([False, True]))
+    assert tracker.phase()[1] == 0.0 and tracker.length[1, 0] == 53.0
+    # only the updated environments move on
+    tracker.update(torch.tensor([1]), torch.tensor([True]))
+    assert tracker.elapsed.tolist() == [41.0, 1.0]
+
+
+def test_gait_phase_is_bounded_by_the_previewed_contacts() -> None:
+    tracker = gait.GaitPhase(3, 0.02)
+    ids = torch.arange(3)
+    tracker.reset(ids, torch.tensor([True, True, True]))
+    for _ in range(4):
+        tracker.update(ids, torch.tensor([True, True, True]))
+    frames = (4, 8)
+    preview = torch.tensor(
+        [
+            [True, False],  # lift-off 5-8 frames ahead: remaining at most 8 (estimate 18)
+            [False, False],  # lift-off 1-4 ahead: remaining 4
+            [True, True],  # none in 8 frames ahead: remaining at least 9 (estimate 18)
+        ]
+    )
+    got = tracker.phase(preview, frames)
+    expected = 0.55 * torch.tensor([4 / (4 + 8), 4 / (4 + 4), 4 / (4 + 18)])
+    torch.testing.assert_close(got, expected)
+    # a short estimate is raised to what the preview rules out
+    tracker.length[:, 1] = 5.0  # 1 frame left by the estimate
+    got = tracker.phase(preview, frames)
+    expected = 0.55 * torch.tensor([4 / (4 + 5), 4 / (4 + 1), 4 / (4 + 9)])
+    torch.testing.assert_close(got, expected)

@@ -146,3 +146,40 @@ def test_a_warm_start_can_restart_the_action_noise(
     std = load_checkpoint(warm.file("model.pt"))["actor_state_dict"]["distribution.std_param"]
     assert torch.allclose(std, torch.full_like(std, 0.3), atol=0.02)  # one PPO update on
     assert warm.manifest.config["ppo"]["warm_start_std"] == 0.3
+
+
+def test_a_warm_start_carries_over_the_blocks_another_task_shares(
+    command_store: tuple[ArtifactStore, Artifact],
+) -> None:
+    """The clock baseline warm-starts a GMP run whose observation adds the reference
+    frame and its gait preview: clock_phase means the reference's phase there."""
+    from gmpctl.core.checkpoint import load_checkpoint
+    from gmpctl.locomotion.warm_start import policy_layout
+
+    store, command = command_store
+    base = _config(1)
+    clock = base.model_copy(update={"task": base.task.model_copy(update={"guidance": "clock"})})
+    source, _ = run_train(command.ref, clock, store, opts=RunOptions(name="from-clock-source"))
+    task = base.task.model_copy(update={"gait_phase": True, "gait_preview": (4,)})
+    warm, _ = run_train(
+        command.ref,
+        base.model_copy(update={"task": task}),
+        store,
+        opts=RunOptions(name="from-clock"),
+        init_from=source.ref,
+    )
+    before = policy_layout(source.file("policy.json"))
+    after = policy_layout(warm.file("policy.json"))
+    assert before is not None and after is not None
+    names = [n for n, _ in after["policy"]]
+    assert names[-4:] == ["reference_next", "gait", "clock_phase", "gait_preview"]
+    src = load_checkpoint(source.file("model.pt"))["actor_state_dict"]["mlp.0.weight"]
+    got = load_checkpoint(warm.file("model.pt"))["actor_state_dict"]["mlp.0.weight"]
+    shared = sum(s for n, s in after["policy"][:-4])  # the proprioceptive blocks
+    ref = dict(after["policy"])["reference_next"]
+    # the shared columns start from the source's (one PPO update moves them a little);
+    # the reference's columns started at zero
+    assert (got[:, :shared] - src[:, :shared]).abs().mean() < 0.1 * src[:, :shared].abs().mean()
+    start = shared + ref
+    torch.testing.assert_close(got[:, start : start + 6], src[:, shared:], atol=0.05, rtol=0)
+    assert got[:, shared : shared + ref].abs().mean() < 0.1 * src.abs().mean()

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import pickle
 import struct
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -70,13 +71,22 @@ def resume_runner(runner: Any, path: Path, device: str) -> dict[str, Any]:
     return infos
 
 
-def init_weights(runner: Any, path: Path, device: str) -> None:
+def init_weights(
+    runner: Any,
+    path: Path,
+    device: str,
+    adapt: Callable[[dict[str, Any]], dict[str, Any]] | None = None,
+) -> None:
     """Start an rsl-rl ``OnPolicyRunner``'s actor and critic (observation normalisers
-    included) from the checkpoint ``path``; the optimiser and iteration stay fresh."""
+    included) from the checkpoint ``path``; the optimiser and iteration stay fresh.
+    ``adapt`` rewrites the checkpoint's state first (e.g. for another observation
+    layout)."""
     state = load_checkpoint(path, device)
     alg = runner.alg
     if hasattr(alg, "discriminator"):
         raise InputError(f"{path}: warm starts are not supported for the AMP runner")
+    if adapt is not None:
+        state = adapt(state)
     try:
         alg.load(state, {"actor": True, "critic": True}, True)
     except (KeyError, RuntimeError, TypeError, ValueError) as exc:

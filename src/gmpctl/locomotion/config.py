@@ -68,6 +68,14 @@ class TaskConfig(_Model):
         "ahead) or the clock's. A one-frame target gives the policy no time to shift its "
         "weight before a lift-off; a clock's phase does. Empty: no preview.",
     )
+    gait_phase: bool = Field(
+        default=False,
+        description="gmp: the policy also observes its reference's gait phase as the clock "
+        "baseline observes its clock (block clock_phase, sin and cos; estimated from the "
+        "reference's left-foot contacts, gait.GaitPhase), so a policy trained on the clock "
+        "can be warm-started on GMP with the same meaning of that input. Off: the "
+        "reference's gait is shown only as contacts and heights (gait, gait_preview).",
+    )
     r_dof: bool = Field(default=True, description="The joint-angle guidance term (ablation).")
     r_keypos: bool = Field(default=True, description="The keypoint guidance term (ablation).")
     anchor: Anchor = Field(
@@ -162,6 +170,11 @@ class TaskConfig(_Model):
 
     @model_validator(mode="after")
     def _preview_source(self) -> TaskConfig:
+        if self.gait_phase and not (self.gait and self.guidance == "gmp"):
+            raise ValueError(
+                f"gait_phase needs the GMP reference's gait (guidance gmp, gait on), got "
+                f"guidance {self.guidance!r}" + ("" if self.gait else " with gait off")
+            )
         if self.gait_preview and not (self.gait and self.guidance in ("gmp", "clock")):
             raise ValueError(
                 "gait_preview needs a gait source (guidance gmp or clock, gait on), got "

@@ -101,3 +101,63 @@ def timing_mismatch(
 def foot_height_kernel(height: torch.Tensor, target: torch.Tensor, sigma: float) -> torch.Tensor:
     """``(B,)`` exp(-sum_f (h_f - h_ref_f)^2 / sigma)."""
     return torch.exp(-((height - target) ** 2).sum(dim=1) / sigma)
+
+
+class GaitPhase:
+    """The reference's gait phase in the clock's convention, estimated from one foot's
+    contacts, so that a GMP policy observes its gait source's phase as the clock baseline
+    observes its clock (block ``clock_phase``: sin and cos of it).
+
+    Phase 0 is the foot's touch-down; it rises to :data:`CLOCK_STANCE` at its lift-off
+    and to 1 at the next touch-down, as the clock's left foot does. Within a stance (or
+    swing) the progress is ``elapsed / (elapsed + remaining)``: ``elapsed`` the frames
+    since the phase began, ``remaining`` the frames still expected, from the last
+    stance's (swing's) length and, where the reference's own next frames are known (the
+    gait preview), bounded by when they show the next event. The reference's gait is
+    the prior's, not periodic: its period and stance share vary with the command and
+    within a walk, and the estimate follows them one phase late.
+    """
+
+    def __init__(self, n: int, dt: float) -> None:
+        stance = round(CLOCK_PERIOD * CLOCK_STANCE / dt)
+        self._default = torch.tensor([round(CLOCK_PERIOD / dt) - stance, stance]).float()
+        self.stance = torch.ones(n, dtype=torch.bool)
+        self.elapsed = torch.zeros(n)
+        self.length = self._default.repeat(n, 1)  # frames of the last swing, stance
+
+    def reset(self, ids: torch.Tensor, contact: torch.Tensor) -> None:
+        """Restart ``ids`` at the start of a phase: stance where ``contact (k,)``."""
+        self.stance[ids] = contact
+        self.elapsed[ids] = 0.0
+        self.length[ids] = self._default
+
+    def update(self, ids: torch.Tensor, contact: torch.Tensor) -> None:
+        """One frame on for ``ids``, whose foot's contact is now ``contact (k,)``."""
+        stance, elapsed = self.stance[ids], self.elapsed[ids]
+        changed = contact != stance
+        ended = ids[changed]
+        self.length[ended, stance[changed].long()] = (elapsed[changed] + 1).clamp(2, 150)
+        self.elapsed[ids] = torch.where(changed, 0.0, elapsed + 1)
+        self.stance[ids] = contact
+
+    def phase(
+        self, preview: torch.Tensor | None = None, frames: tuple[int, ...] = ()
+    ) -> torch.Tensor:
+        """``(B,)`` phase in [0, 1); ``preview (B, K)``: the foot's contacts ``frames``
+        (increasing) ahead, when known."""
+        elapsed = self.elapsed
+        remaining = (self.length.gather(1, self.stance.long()[:, None])[:, 0] - elapsed).clamp(
+            min=1.0
+        )
+        if preview is not None and frames:
+            change = preview != self.stance[:, None]
+            seen = change.any(dim=1)
+            first = change.float().argmax(dim=1)
+            ks = torch.tensor(frames, dtype=torch.float32)
+            before = torch.where(first > 0, ks[(first - 1).clamp(min=0)], 0.0) + 1
+            bounded = torch.minimum(torch.maximum(remaining, before), ks[first])
+            remaining = torch.where(seen, bounded, torch.maximum(remaining, ks[-1] + 1))
+        progress = elapsed / (elapsed + remaining)
+        return torch.where(
+            self.stance, CLOCK_STANCE * progress, CLOCK_STANCE + (1 - CLOCK_STANCE) * progress
+        )

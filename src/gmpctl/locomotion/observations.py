@@ -48,7 +48,7 @@ def obs_layout(env: LocomotionEnv) -> ObsLayout:
         policy.append(("reference_next", env.reference.layout.dim))
     if env.gait_source is not None:
         policy.append(("gait", 4))
-    if env.gait_source == "clock":
+    if env.gait_source == "clock" or env.gait_phase is not None:
         policy.append(("clock_phase", 2))
     if env.config.gait_preview:
         policy.append(("gait_preview", 4 * len(env.config.gait_preview)))
@@ -72,6 +72,35 @@ def gait_preview(env: LocomotionEnv) -> torch.Tensor:
         contact, height = env.gait_targets(raw, ahead=k)
         out += [contact.float(), height / gait.CLOCK_SWING_HEIGHT]
     return torch.cat(out, dim=1)
+
+
+def reference_phase(env: LocomotionEnv) -> torch.Tensor:
+    """``(B,)`` the GMP reference's gait phase (:class:`~gmpctl.locomotion.gait.GaitPhase`),
+    bounded by the left foot's contacts in the gait preview when there is one."""
+    assert env.gait_phase is not None and env.reference is not None
+    frames = env.config.gait_preview
+    preview = None
+    if frames:
+        left = [env.gait_targets(env.reference.preview_raw(k), ahead=k)[0][:, 0] for k in frames]
+        preview = torch.stack(left, dim=1)
+    return env.gait_phase.phase(preview, frames)
+
+
+def _gait_block(env: LocomotionEnv) -> torch.Tensor:
+    """The gait source's next contacts and sole heights (scaled), then its phase (sin,
+    cos) where the policy observes one: the clock's, or the reference's (gait_phase)."""
+    raw = env.reference.raw() if env.reference is not None else None
+    contact, height = env.gait_targets(raw)
+    block = [contact.float(), height / gait.CLOCK_SWING_HEIGHT]
+    phase = None
+    if env.gait_source == "clock":
+        phase = gait.clock_phase((env.episode_length_buf + 1).float() * env.dt)
+    elif env.gait_phase is not None:
+        phase = reference_phase(env)
+    if phase is not None:
+        angle = 2 * math.pi * phase
+        block.append(torch.stack((torch.sin(angle), torch.cos(angle)), dim=1))
+    return torch.cat(block, dim=1)
 
 
 def observe(env: LocomotionEnv) -> TensorDict:
@@ -103,14 +132,7 @@ def observe(env: LocomotionEnv) -> TensorDict:
         clean.append(env.ref_next)
         noisy.append(env.ref_next)
     if env.gait_source is not None:
-        raw = env.reference.raw() if env.reference is not None else None
-        contact, height = env.gait_targets(raw)
-        block = [contact.float(), height / gait.CLOCK_SWING_HEIGHT]
-        if env.gait_source == "clock":
-            phase = gait.clock_phase((env.episode_length_buf + 1).float() * env.dt)
-            angle = 2 * math.pi * phase
-            block.append(torch.stack((torch.sin(angle), torch.cos(angle)), dim=1))
-        clean.append(torch.cat(block, dim=1))
+        clean.append(_gait_block(env))
         noisy.append(clean[-1])
     if env.config.gait_preview:
         clean.append(gait_preview(env))

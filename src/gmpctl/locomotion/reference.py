@@ -178,3 +178,5 @@ def advance_reference(
     elif anchor == "continuous":
         reference.anchor(live, env.features(kv)[live])
     env.ref_next[live] = reference.advance_some(live, env.command[live])
+    if env.gait_phase is not None:
+        env.gait_phase.update(live, env.gait_targets(reference.raw()[live])[0][:, 0])

@@ -71,3 +71,5 @@ def reset(env: LocomotionEnv, ids: torch.Tensor) -> None:
             feats[motion_ids] = torch.from_numpy(start_feats).float()
         env.reference.anchor(ids, feats)
         env.ref_next[ids] = env.reference.advance_some(ids, env.command[ids])
+        if env.gait_phase is not None:
+            env.gait_phase.reset(ids, env.gait_targets(env.reference.raw()[ids])[0][:, 0])

@@ -29,6 +29,7 @@ from gmpctl.core.runs import copy_tensorboard
 from gmpctl.core.store import Artifact, ArtifactStore, Plan
 from gmpctl.locomotion.config import TaskConfig
 from gmpctl.locomotion.train import CHECKPOINT, AmpData, PPOSettings, train_policy
+from gmpctl.locomotion.warm_start import policy_layout
 
 STAGE = "train"
 #: Bump when the algorithm changes what it outputs for the same config.
@@ -95,6 +96,7 @@ def run_train(
         on_chunk=on_chunk,
         amp=amp,
         init=init.file("model.pt") if init is not None else None,
+        init_layout=policy_layout(init.file("policy.json")) if init is not None else None,
     )
     if rank != 0:
         raise SystemExit(0)
@@ -267,7 +269,7 @@ def _checkpoint_from_artifact(store: ArtifactStore, run_name: str, target: Path)
 #: before they existed keep their ids, and ``--resume`` still finds their run folders.
 _LATER_SETTINGS: dict[str, dict[str, Any]] = {
     "ppo": {"symmetry": False, "warm_start_std": None, "mirror_loss": 0.0},
-    "task": {"action_base": "default", "gait_preview": []},
+    "task": {"action_base": "default", "gait_preview": [], "gait_phase": False},
 }
 
 

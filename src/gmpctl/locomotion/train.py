@@ -170,9 +170,11 @@ def train_policy(
     on_chunk: ChunkCallback | None = None,
     amp: AmpData | None = None,
     init: Path | None = None,
+    init_layout: dict[str, Any] | None = None,
 ) -> tuple[Any, list[dict[str, float]], int]:
     """Train; returns the runner, one record per chunk, and the iteration resumed from.
-    ``init``: a checkpoint whose actor and critic start a run that has none of its own."""
+    ``init``: a checkpoint whose actor and critic start a run that has none of its own,
+    ``init_layout`` its observation layout (:mod:`gmpctl.locomotion.warm_start`)."""
     torch.manual_seed(seed)
     log = (run_dir / LOG_FILE).open("a", encoding="utf-8")
     with contextlib.redirect_stdout(log):
@@ -190,7 +192,7 @@ def train_policy(
             done = int(infos.get("iterations", history[-1]["iteration"] if history else 0))
             env.load_curriculum_state(infos.get("env"))
         elif init is not None:
-            init_weights(runner, init, device)
+            init_weights(runner, init, device, _layout_adapter(env, init_layout, init))
             if config.warm_start_std is not None:
                 set_action_std(runner, config.warm_start_std)
         resumed_from = done
@@ -217,6 +219,20 @@ def train_policy(
                 on_chunk(done, record)
     log.close()
     return runner, history, resumed_from
+
+
+def _layout_adapter(
+    env: LocomotionEnv, layout: dict[str, Any] | None, path: Path
+) -> Callable[[dict[str, Any]], dict[str, Any]] | None:
+    """The checkpoint rewrite for a warm start from another observation layout, or None."""
+    target = {"policy": list(env.obs_layout.policy), "critic": list(env.obs_layout.critic)}
+    if layout is None or layout == target:
+        return None
+    from gmpctl.locomotion.warm_start import remap_state
+
+    obs = env.get_observations()
+    groups = {g: obs[g] for g in ("policy", "critic")}
+    return lambda state: remap_state(state, layout, target, groups, str(path))
 
 
 def _record(runner: Any, env: LocomotionEnv, done: int, n: int, seconds: float) -> dict[str, float]:
