@@ -13,7 +13,7 @@ statistics are those of the task's first observations; a dropped block's weights
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -50,7 +50,7 @@ def _width(blocks: Blocks) -> int:
     return sum(int(size) for _, size in blocks)
 
 
-def new_blocks(source: dict[str, Blocks], target: dict[str, Blocks]) -> list[str]:
+def new_blocks(source: Mapping[str, Blocks], target: Mapping[str, Blocks]) -> list[str]:
     """The target's policy blocks that the source lacks (by name and size)."""
     have = {(str(n), int(s)) for n, s in source["policy"]}
     return [str(n) for n, s in target["policy"] if (str(n), int(s)) not in have]
@@ -58,8 +58,8 @@ def new_blocks(source: dict[str, Blocks], target: dict[str, Blocks]) -> list[str
 
 def remap_state(
     state: dict[str, Any],
-    source: dict[str, Blocks],
-    target: dict[str, Blocks],
+    source: Mapping[str, Blocks],
+    target: Mapping[str, Blocks],
     observations: dict[str, torch.Tensor],
     label: str,
 ) -> dict[str, Any]:
