@@ -14,10 +14,10 @@ object: the training's env steps and steps/s, the env steps at which the episode
 first reached 5 / 10 / 15 s, ``scripts/walk_check.py``'s figures (does it walk under the
 issue's schedule, does it survive 32 randomised episodes, and the spread of its figures
 over 8 more deterministic rollouts) and ``gmpctl eval``'s paper-protocol figures (JFID,
-KFID, JDTW, KDTW, MELV) against the motion at the root of the policy's lineage, the
-100STYLE FW clips excluded. ``--score`` skips the training and scores a stored policy.
-Every row of the README's table is one run of this script; rerun it to check a row
-(set ``OMP_NUM_THREADS=1`` for rollout figures that repeat exactly).
+KFID, JDTW, KDTW, MELV) against the motion at the root of the policy's lineage (or
+``--reference``), the 100STYLE FW clips excluded. ``--score`` skips the training and
+scores a stored policy. Every row of the README's table is one run of this script;
+rerun it to check a row (``OMP_NUM_THREADS=1``: rollout figures that repeat exactly).
 """
 
 from __future__ import annotations
@@ -55,8 +55,11 @@ def main() -> None:
     parser.add_argument("--extra", default="", help="more `gmpctl train` options")
     parser.add_argument("--name", default=None)
     parser.add_argument("--score", default=None, help="score this stored policy, no training")
+    parser.add_argument(
+        "--reference", default=None, help="eval's reference motion (default: the lineage's)"
+    )
     args = parser.parse_args()
-    row = _score(args.store, args.score) if args.score else _train_and_score(args)
+    row = _score(args, args.score) if args.score else _train_and_score(args)
     print(json.dumps(row))
 
 
@@ -86,13 +89,13 @@ def _train_and_score(args: argparse.Namespace) -> dict:
             *shlex.split(args.extra),
         ]
     )
-    return {"guidance": guidance, "seed": args.seed, **_score(args.store, train["ref"])}
+    return {"guidance": guidance, "seed": args.seed, **_score(args, train["ref"])}
 
 
-def _score(store_path: str, ref: str) -> dict:
+def _score(args: argparse.Namespace, ref: str) -> dict:
     from gmpctl.core.store import ArtifactStore
 
-    store = ArtifactStore(store_path)
+    store = ArtifactStore(args.store)
     art = store.resolve(ref, "policy")
     metrics = art.manifest.metrics
     history = metrics["history"]
@@ -104,7 +107,10 @@ def _score(store_path: str, ref: str) -> dict:
     from walk_check import check
 
     walk = check(store, art.ref, robust=32, spread=8)
-    ev = _gmpctl(["eval", art.ref, "--exclude-reference-clip", "*FW*", "--store", store_path])
+    reference = ["--reference", args.reference] if args.reference else []
+    ev = _gmpctl(
+        ["eval", art.ref, *reference, "--exclude-reference-clip", "*FW*", "--store", args.store]
+    )
     return {
         "ref": art.ref,
         "env_steps": metrics.get("env_steps"),
