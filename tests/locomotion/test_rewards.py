@@ -478,3 +478,31 @@ def test_penalty_curriculum_ramps_the_regularisation_in(scene: Scene) -> None:
     assert orientation(env) == pytest.approx(0.625 * full, rel=1e-4)
     env.load_curriculum_state({"vx_max": 0.6, "env_steps": 5000})
     assert orientation(env) == pytest.approx(full, rel=1e-4)
+
+
+def test_imitation_gate_scales_the_imitation_terms_by_the_tracking_error(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+
+    def terms(gate: float | None) -> dict[str, torch.Tensor]:
+        ref = reference_from_artifact(store, command, 2)
+        env = make(scene, reference=ref, imitation_gate=gate)
+        qpos, qvel = standing(env)
+        qvel[:, env.bv] = 0.2  # forward at 0.2 m/s (upright, heading 0)
+        place(env, qpos, qvel)
+        ref.anchor(torch.arange(2), env.features())
+        env.contact = torch.ones(2, 2, dtype=torch.bool)  # both feet down
+        env.last_contact = env.contact.clone()
+        env.command[:] = torch.tensor([[0.7, 0.0, 0.0], [0.2, 0.0, 0.3]])
+        return env.rewards()
+
+    gated, plain = terms(0.1), terms(None)
+    # env 0: 0.5 m/s short of the command, gate exp(-0.25 / 0.1); env 1: on the command
+    # (the yaw-rate error is left out of the gate)
+    expected = torch.tensor([math.exp(-2.5), 1.0])
+    for key in ("joint_pos", "keypoint_pos", "gait_contact", "gait_foot_height"):
+        assert plain[key].min() > 0.1, (key, plain[key])
+        torch.testing.assert_close(gated[key], plain[key] * expected, rtol=1e-3, atol=1e-6)
+    for key in ("lin_vel_tracking", "ang_vel_tracking", "dof_deviation", "torques"):
+        torch.testing.assert_close(gated[key], plain[key])

@@ -76,6 +76,16 @@ class TaskConfig(_Model):
         "can be warm-started on GMP with the same meaning of that input. Off: the "
         "reference's gait is shown only as contacts and heights (gait, gait_preview).",
     )
+    imitation_gate: float | None = Field(
+        default=None,
+        gt=0,
+        description="sigma of a velocity-tracking gate on the imitation terms (guidance "
+        "joint_pos and keypoint_pos, gait contact_match and foot_height): each is multiplied "
+        "by exp(-|v_xy - c_xy|^2 / sigma), the base velocity in the heading frame (m/s; the "
+        "yaw rate is left out: a natural gait's pelvis swings in yaw), so following the reference pays only while the command is "
+        "followed. Without it a robot standing beside a walking reference earns more than "
+        "one walking out of its phase (scripts/reward_breakdown.py). None: no gate.",
+    )
     r_dof: bool = Field(default=True, description="The joint-angle guidance term (ablation).")
     r_keypos: bool = Field(default=True, description="The keypoint guidance term (ablation).")
     anchor: Anchor = Field(

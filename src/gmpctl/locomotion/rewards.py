@@ -28,6 +28,9 @@ PENALTIES = (
     "feet_force",
 )
 
+#: The imitation terms the task's ``imitation_gate`` scales by the tracking kernel.
+IMITATION = ("joint_pos", "keypoint_pos", "gait_contact", "gait_foot_height")
+
 
 def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
     """Every reward term ``(B,)``, weighted (profile ``rewards``)."""
@@ -52,17 +55,24 @@ def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
             )
     if env.reference is not None and ref is not None:
         terms |= _guidance_terms(env, ref, heading)
+    if env.config.imitation_gate is not None:
+        gate = torch.exp(-env._lin_error / env.config.imitation_gate)
+        for key in IMITATION:
+            if key in terms:
+                terms[key] = terms[key] * gate
     return terms
 
 
 def _task_terms(env: LocomotionEnv, heading: torch.Tensor) -> dict[str, torch.Tensor]:
     """Velocity tracking; also leaves the linear kernel on ``env._lin_kernel`` (the
-    command curriculum reads it)."""
+    command curriculum reads it) and its squared error on ``env._lin_error`` (the
+    imitation gate reads it)."""
     task = env.profile.rewards.task
     v_h = into_heading(env.lin_vel_w, heading)
     err_lin = ((v_h[:, :2] - env.command[:, :2]) ** 2).sum(dim=1)
     err_yaw = (env.ang_vel_w[:, 2] - env.command[:, 2]) ** 2
     env._lin_kernel = torch.exp(-err_lin / float(task.lin_vel_tracking.sigma or 1.0))
+    env._lin_error = err_lin
     return {
         "lin_vel_tracking": task.lin_vel_tracking.weight * env._lin_kernel,
         "ang_vel_tracking": task.ang_vel_tracking.weight

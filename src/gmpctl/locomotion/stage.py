@@ -269,7 +269,12 @@ def _checkpoint_from_artifact(store: ArtifactStore, run_name: str, target: Path)
 #: before they existed keep their ids, and ``--resume`` still finds their run folders.
 _LATER_SETTINGS: dict[str, dict[str, Any]] = {
     "ppo": {"symmetry": False, "warm_start_std": None, "mirror_loss": 0.0},
-    "task": {"action_base": "default", "gait_preview": [], "gait_phase": False},
+    "task": {
+        "action_base": "default",
+        "gait_preview": [],
+        "gait_phase": False,
+        "imitation_gate": None,
+    },
 }
 
 
