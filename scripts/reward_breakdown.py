@@ -7,10 +7,11 @@ Rolls each policy out deterministically (its training task without randomisation
 or time-outs; episodes from the default pose, the first 2 s left out) under each constant
 forward command (``--from-stand``: command 0 for those first 2 s, as the walk check's
 schedule starts), and prints one JSON line per (policy, command): the mean forward speed
-of the robot and of the GMP reference's base, the mean joint distance between them (rad),
-the per-step mean of every weighted reward term (reward rate, before the positive clip),
-the mean total before and after the clip, and the fall count. Comparing a policy that walks
-at a command with one that stands there says which terms make standing pay.
+and RMS yaw rate of the robot and of the GMP reference's base, the mean joint distance
+between them (rad), the per-step mean of every weighted reward term (reward rate, before
+the positive clip), the mean total before and after the clip, and the fall count.
+Comparing a policy that walks at a command with one that stands there says which terms
+make standing pay.
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ def breakdown(store: ArtifactStore, ref: str, vx: float, args: argparse.Namespac
         env.ref_next = env.reference.advance(env.command)
     steps, warm = int(seconds / env.dt), int(WARMUP_S / env.dt)
     sums: dict[str, float] = {}
-    clipped = speed = ref_speed = joint_dist = 0.0
+    clipped = speed = ref_speed = joint_dist = yaw_sq = ref_yaw_sq = 0.0
     falls = 0
     with torch.no_grad():
         obs = env.get_observations()
@@ -59,6 +60,8 @@ def breakdown(store: ArtifactStore, ref: str, vx: float, args: argparse.Namespac
                 sl = env.reference.layout.slices
                 ref_speed += float(raw[:, sl["v_base"]][:, 0].mean())
                 joint_dist += float((raw[:, sl["q"]] - env.dof_pos).norm(dim=1).mean())
+                ref_yaw_sq += float((raw[:, sl["w_base"]][:, 2] ** 2).mean())
+            yaw_sq += float((env.ang_vel_w[:, 2] ** 2).mean())
             for key, value in extras["log"].items():
                 if key.startswith("/reward/") and key != "/reward/clipped_fraction":
                     sums[key[8:]] = sums.get(key[8:], 0.0) + float(value) / env.dt
@@ -74,6 +77,8 @@ def breakdown(store: ArtifactStore, ref: str, vx: float, args: argparse.Namespac
         "imitation_gate": env.config.imitation_gate,
         "ref_vx_mean": round(ref_speed / n, 3),
         "ref_joint_distance": round(joint_dist / n, 3),
+        "yaw_rate_rms": round((yaw_sq / n) ** 0.5, 3),
+        "ref_yaw_rate_rms": round((ref_yaw_sq / n) ** 0.5, 3),
         "falls": falls,
         "total_raw": round(total / n, 3),
         "total_clipped": round(clipped / n, 3),

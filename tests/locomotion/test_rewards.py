@@ -485,9 +485,9 @@ def test_imitation_gate_scales_the_imitation_terms_by_the_tracking_error(
 ) -> None:
     store, command = command_store
 
-    def terms(gate: float | None) -> dict[str, torch.Tensor]:
+    def terms(gate: float | None, yaw: float | None = None) -> dict[str, torch.Tensor]:
         ref = reference_from_artifact(store, command, 2)
-        env = make(scene, reference=ref, imitation_gate=gate)
+        env = make(scene, reference=ref, imitation_gate=gate, imitation_gate_yaw=yaw)
         qpos, qvel = standing(env)
         qvel[:, env.bv] = 0.2  # forward at 0.2 m/s (upright, heading 0)
         place(env, qpos, qvel)
@@ -497,12 +497,15 @@ def test_imitation_gate_scales_the_imitation_terms_by_the_tracking_error(
         env.command[:] = torch.tensor([[0.7, 0.0, 0.0], [0.2, 0.0, 0.3]])
         return env.rewards()
 
-    gated, plain = terms(0.1), terms(None)
+    gated, plain, with_yaw = terms(0.1), terms(None), terms(0.1, 0.5)
     # env 0: 0.5 m/s short of the command, gate exp(-0.25 / 0.1); env 1: on the command
-    # (the yaw-rate error is left out of the gate)
+    # (the yaw-rate error is left out of the gate unless imitation_gate_yaw is set: then
+    # env 1's 0.3 rad/s short of its yaw command gives exp(-0.09 / 0.5))
     expected = torch.tensor([math.exp(-2.5), 1.0])
+    expected_yaw = torch.tensor([math.exp(-2.5), math.exp(-0.18)])
     for key in ("joint_pos", "keypoint_pos", "gait_contact", "gait_foot_height"):
         assert plain[key].min() > 0.1, (key, plain[key])
         torch.testing.assert_close(gated[key], plain[key] * expected, rtol=1e-3, atol=1e-6)
+        torch.testing.assert_close(with_yaw[key], plain[key] * expected_yaw, rtol=1e-3, atol=1e-6)
     for key in ("lin_vel_tracking", "ang_vel_tracking", "dof_deviation", "torques"):
         torch.testing.assert_close(gated[key], plain[key])

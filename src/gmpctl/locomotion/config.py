@@ -81,10 +81,18 @@ class TaskConfig(_Model):
         gt=0,
         description="sigma of a velocity-tracking gate on the imitation terms (guidance "
         "joint_pos and keypoint_pos, gait contact_match and foot_height): each is multiplied "
-        "by exp(-|v_xy - c_xy|^2 / sigma), the base velocity in the heading frame (m/s; the "
-        "yaw rate is left out: a natural gait's pelvis swings in yaw), so following the reference pays only while the command is "
-        "followed. Without it a robot standing beside a walking reference earns more than "
-        "one walking out of its phase (scripts/reward_breakdown.py). None: no gate.",
+        "by exp(-|v_xy - c_xy|^2 / sigma), the base velocity in the heading frame (m/s), so "
+        "following the reference pays only while the command is followed. Without it a "
+        "robot standing beside a walking reference earns more than one walking out of its "
+        "phase (scripts/reward_breakdown.py). None: no gate.",
+    )
+    imitation_gate_yaw: float | None = Field(
+        default=None,
+        gt=0,
+        description="With imitation_gate: sigma of the gate's yaw-rate factor, "
+        "exp(-(w_z - c_yaw)^2 / sigma) (rad/s), so a base that swings in yaw (the clock and "
+        "GMP policies: 0.8-1.3 rad/s RMS at 1.0 m/s, their references 0.12) keeps less of "
+        "the imitation reward. None: the gate reads the linear velocity only.",
     )
     r_dof: bool = Field(default=True, description="The joint-angle guidance term (ablation).")
     r_keypos: bool = Field(default=True, description="The keypoint guidance term (ablation).")

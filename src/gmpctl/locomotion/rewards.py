@@ -57,6 +57,8 @@ def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
         terms |= _guidance_terms(env, ref, heading)
     if env.config.imitation_gate is not None:
         gate = torch.exp(-env._lin_error / env.config.imitation_gate)
+        if env.config.imitation_gate_yaw is not None:
+            gate = gate * torch.exp(-env._yaw_error / env.config.imitation_gate_yaw)
         for key in IMITATION:
             if key in terms:
                 terms[key] = terms[key] * gate
@@ -65,14 +67,14 @@ def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
 
 def _task_terms(env: LocomotionEnv, heading: torch.Tensor) -> dict[str, torch.Tensor]:
     """Velocity tracking; also leaves the linear kernel on ``env._lin_kernel`` (the
-    command curriculum reads it) and its squared error on ``env._lin_error`` (the
-    imitation gate reads it)."""
+    command curriculum reads it) and the squared errors on ``env._lin_error`` and
+    ``env._yaw_error`` (the imitation gate reads them)."""
     task = env.profile.rewards.task
     v_h = into_heading(env.lin_vel_w, heading)
     err_lin = ((v_h[:, :2] - env.command[:, :2]) ** 2).sum(dim=1)
     err_yaw = (env.ang_vel_w[:, 2] - env.command[:, 2]) ** 2
     env._lin_kernel = torch.exp(-err_lin / float(task.lin_vel_tracking.sigma or 1.0))
-    env._lin_error = err_lin
+    env._lin_error, env._yaw_error = err_lin, err_yaw
     return {
         "lin_vel_tracking": task.lin_vel_tracking.weight * env._lin_kernel,
         "ang_vel_tracking": task.ang_vel_tracking.weight

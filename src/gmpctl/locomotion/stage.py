@@ -274,6 +274,7 @@ _LATER_SETTINGS: dict[str, dict[str, Any]] = {
         "gait_preview": [],
         "gait_phase": False,
         "imitation_gate": None,
+        "imitation_gate_yaw": None,
     },
 }
 
