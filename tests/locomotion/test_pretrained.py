@@ -80,3 +80,19 @@ def test_the_clock_baseline_imports_and_walks_at_half_a_metre_a_second(tmp_path:
     assert not rec.fell
     forward = forward_progress(rec.motion, 2 * fps)
     assert forward / 3.0 > 0.35  # m/s over the last 3 s (0.54 measured in walk_check)
+
+
+def test_the_gated_run_imports_with_its_command_and_gate(tmp_path: Path) -> None:
+    # pretrained/g1-walk-gated.tar.xz: the first policy at the naturalness bar (JFID 1.20,
+    # MELV 2.59; README "Why GMP-guided policies stood at 0.5 m/s"), kept to continue;
+    # its command travels with it, its prior (prior:fb075) does not
+    from gmpctl.locomotion.stage import settings_of
+
+    store = ArtifactStore(tmp_path / "store")
+    imported = import_bundle(store, BUNDLE.with_name("g1-walk-gated.tar.xz"))
+    assert sorted(a.manifest.kind for a, new in imported if new) == ["command", "policy"]
+    policy = store.resolve("policy:g1-walk-gated")
+    task = settings_of(policy).task
+    assert task.imitation_gate == 0.1 and task.guidance == "gmp"
+    assert policy.manifest.metrics["env_steps"] > 10e6 and policy.manifest.metrics["run"]
+    assert store.by_id(policy.manifest.inputs[0].id) is not None  # its command is there
