@@ -509,3 +509,9 @@ def test_imitation_gate_scales_the_imitation_terms_by_the_tracking_error(
         torch.testing.assert_close(with_yaw[key], plain[key] * expected_yaw, rtol=1e-3, atol=1e-6)
     for key in ("lin_vel_tracking", "ang_vel_tracking", "dof_deviation", "torques"):
         torch.testing.assert_close(gated[key], plain[key])
+
+
+def test_imitation_gate_yaw_without_the_gate_is_a_config_error() -> None:
+    with pytest.raises(ValueError, match="imitation_gate_yaw needs imitation_gate"):
+        TaskConfig(imitation_gate_yaw=0.5)
+    assert TaskConfig(imitation_gate=0.1, imitation_gate_yaw=0.5).imitation_gate_yaw == 0.5

@@ -198,4 +198,6 @@ class TaskConfig(_Model):
                 "gait_preview needs a gait source (guidance gmp or clock, gait on), got "
                 f"guidance {self.guidance!r}" + ("" if self.gait else " with gait off")
             )
+        if self.imitation_gate_yaw is not None and self.imitation_gate is None:
+            raise ValueError("imitation_gate_yaw needs imitation_gate (the gate it is a factor of)")
         return self
