@@ -8,9 +8,11 @@ import torch
 
 from gmpctl.core.robot_profile import load_robot_profile
 from gmpctl.core.store import Artifact, ArtifactStore
+from gmpctl.locomotion.actions import action_origin
 from gmpctl.locomotion.config import Randomization, TaskConfig
 from gmpctl.locomotion.env import LocomotionEnv
 from gmpctl.locomotion.reference import reference_from_artifact
+from gmpctl.locomotion.reset import reset
 from gmpctl.locomotion.scene import Scene, build_scene
 
 PROFILE = load_robot_profile("unitree_g1")
@@ -145,9 +147,33 @@ def test_reference_action_base_targets_the_observed_reference_joints(
     np.testing.assert_allclose(sent[0], expected, rtol=0, atol=1e-5)
     # the default base: the same action offsets the default pose
     plain = make(scene, 2, reference=reference_from_artifact(store, command, 2))
-    torch.testing.assert_close(plain.action_origin(), plain.q_default.expand(2, -1))
+    torch.testing.assert_close(action_origin(plain), plain.q_default.expand(2, -1))
     with pytest.raises(ValueError, match="needs gmp guidance"):
         make(scene, 2, action_base="reference")
+
+
+def test_action_filter_low_passes_the_pd_targets(scene: Scene) -> None:
+    env = make(scene, 2, action_filter=0.5)
+    sent: list[np.ndarray] = []
+    set_ctrl = env.backend.set_ctrl
+    env.backend.set_ctrl = lambda ctrl: (sent.append(ctrl.copy()), set_ctrl(ctrl))[1]  # type: ignore[method-assign]
+    action = torch.zeros(2, 21)
+    action[:, 3] = 1.0
+    for a in (action, action, -action):
+        env.step(a)
+    # a_f: 0.5, then 0.5 + 0.25 = 0.75, then -0.5 + 0.375 = -0.125 (units of action)
+    offsets = np.stack([s[:, 3] for s in sent]) - env.q_default[3].item()
+    np.testing.assert_allclose(
+        offsets / env.action_scale, [[0.5] * 2, [0.75] * 2, [-0.125] * 2], atol=1e-5
+    )
+    others = np.stack([s[:, :3] for s in sent]) - env.q_default[:3].double().numpy()
+    np.testing.assert_allclose(others, 0.0, atol=1e-6)
+    torch.testing.assert_close(env.actions, -action)  # penalties and observation: the raw action
+    reset(env, torch.tensor([0]))
+    assert env.filtered_actions[0].abs().max() == 0 and env.filtered_actions[1, 3] != 0
+    for alpha in (0.0, 1.0):
+        with pytest.raises(ValueError, match="action_filter"):
+            TaskConfig(action_filter=alpha)
 
 
 def test_randomization_off_keeps_the_nominal_model(scene: Scene) -> None:

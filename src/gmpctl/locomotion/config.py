@@ -116,6 +116,15 @@ class TaskConfig(_Model):
         "policy observes; the policy learns a residual on the prior's walk, so a zero "
         "action already steps as the reference does).",
     )
+    action_filter: float | None = Field(
+        default=None,
+        gt=0,
+        lt=1,
+        description="Low-pass filter of the actions (gmpctl.locomotion.actions): the PD "
+        "targets follow a_f <- alpha * a + (1 - alpha) * a_f. Off (None): the action is "
+        "applied as it is. The policies here chatter (knees and ankles 30-60% of their "
+        "motion above 4 Hz, the human data 1-2%: scripts/jitter.py).",
+    )
     reanchor_error: float = Field(
         default=3.0,
         gt=0,

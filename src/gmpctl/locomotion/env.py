@@ -42,6 +42,7 @@ from tensordict import TensorDict
 from gmpctl.core.commands import sample_commands, sample_intervals
 from gmpctl.core.robot_profile import RobotProfile
 from gmpctl.locomotion import gait
+from gmpctl.locomotion.actions import pd_targets
 from gmpctl.locomotion.backend import MujocoBatchBackend, PhysicsBackend
 from gmpctl.locomotion.config import TaskConfig
 from gmpctl.locomotion.curriculum import (
@@ -153,6 +154,7 @@ class LocomotionEnv(VecEnv):
         n, j = num_envs, self.num_actions
         z = lambda *s: torch.zeros(*s)  # noqa: E731
         self.actions, self.last_actions, self.last_last_actions = z(n, j), z(n, j), z(n, j)
+        self.filtered_actions = z(n, j)  # the action filter's state (actions.pd_targets)
         self.last_dof_vel = z(n, j)
         self.air_time, self.raw_air_time = z(n, 2), z(n, 2)
         self.last_contact = torch.zeros(n, 2, dtype=torch.bool)
@@ -308,7 +310,7 @@ class LocomotionEnv(VecEnv):
         self.last_last_actions, self.last_actions = self.last_actions, self.actions
         self.actions = actions.detach().float().clamp(-clip, clip)
         self.last_dof_vel = self.dof_vel
-        target = self.action_origin() + self.action_scale * self.actions
+        target = pd_targets(self)
         self.backend.set_ctrl(target.double().numpy())
         began = time.perf_counter()
         self.backend.step(self.decimation)
@@ -359,15 +361,6 @@ class LocomotionEnv(VecEnv):
             self.log_sums[key] = (total + float(value), count + 1)
         extras = {"time_outs": timed_out, "log": log}
         return self.observations(), reward, dones, extras
-
-    def action_origin(self) -> torch.Tensor:
-        """``(B, J)`` the joint positions a zero action targets: the default pose, or the
-        joints of the observed reference frame (``action_base = "reference"``)."""
-        if self.config.action_base == "reference":
-            assert self.reference is not None
-            raw = self.reference.denormalise(self.ref_next)
-            return raw[:, self.reference.layout.slices["q"]]
-        return self.q_default.expand(self.num_envs, -1)
 
     def pop_log(self) -> dict[str, float]:
         """Mean of every logged value since the last call (then cleared)."""

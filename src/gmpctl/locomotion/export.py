@@ -49,8 +49,15 @@ def metadata(env: LocomotionEnv, reference_id: str | None) -> dict[str, Any]:
             "(the joints of the reference frame in the observation, de-normalised)"
             if env.config.action_base == "reference"
             else "target joint position = default_joint_pos + action_scale * action"
+        )
+        + (
+            f"; the action low-pass filtered first: a_f = {env.config.action_filter} * action "
+            f"+ (1 - {env.config.action_filter}) * a_f, a_f = 0 at the start"
+            if env.config.action_filter is not None
+            else ""
         ),
         "action_base": env.config.action_base,
+        "action_filter": env.config.action_filter,
         "action_scale": env.action_scale,
         "action_clip": env.config.action_clip,
         "control_rate_hz": 1.0 / env.dt,

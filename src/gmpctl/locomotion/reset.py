@@ -49,7 +49,8 @@ def reset(env: LocomotionEnv, ids: torch.Tensor) -> None:
         qvel[np.ix_(rows, env.v_adr)] = jvel
     env.backend.reset(ids_np, qpos, qvel)
     env._read()
-    for buf in (env.actions, env.last_actions, env.last_last_actions, env.last_dof_vel):
+    actions = (env.actions, env.last_actions, env.last_last_actions, env.filtered_actions)
+    for buf in (*actions, env.last_dof_vel):
         buf[ids] = 0.0
     env.air_time[ids], env.raw_air_time[ids] = 0.0, 0.0
     env.last_contact[ids] = env.contact[ids]

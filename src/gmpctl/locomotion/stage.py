@@ -271,6 +271,7 @@ _LATER_SETTINGS: dict[str, dict[str, Any]] = {
     "ppo": {"symmetry": False, "warm_start_std": None, "mirror_loss": 0.0},
     "task": {
         "action_base": "default",
+        "action_filter": None,
         "gait_preview": [],
         "gait_phase": False,
         "imitation_gate": None,
