@@ -14,7 +14,7 @@ from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.config import Randomization, TaskConfig
 from gmpctl.locomotion.env import LocomotionEnv
 from gmpctl.locomotion.reference import reference_from_artifact
-from gmpctl.locomotion.rewards import update_contacts
+from gmpctl.locomotion.rewards import average_velocity, heading_velocity, update_contacts
 from gmpctl.locomotion.scene import Scene, build_scene
 
 PROFILE = load_robot_profile("unitree_g1")
@@ -515,3 +515,45 @@ def test_imitation_gate_yaw_without_the_gate_is_a_config_error() -> None:
     with pytest.raises(ValueError, match="imitation_gate_yaw needs imitation_gate"):
         TaskConfig(imitation_gate_yaw=0.5)
     assert TaskConfig(imitation_gate=0.1, imitation_gate_yaw=0.5).imitation_gate_yaw == 0.5
+
+
+def test_averaged_imitation_gate_reads_the_moving_average_of_the_velocity(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+
+    def setup(tau: float | None) -> LocomotionEnv:
+        ref = reference_from_artifact(store, command, 2)
+        env = make(scene, reference=ref, imitation_gate=0.1, imitation_gate_tau=tau)
+        qpos, qvel = standing(env)
+        qvel[:, env.bv] = 0.2  # forward at 0.2 m/s (upright, heading 0)
+        place(env, qpos, qvel)
+        ref.anchor(torch.arange(2), env.features())
+        env.contact = torch.ones(2, 2, dtype=torch.bool)
+        env.last_contact = env.contact.clone()
+        env.command[:] = torch.tensor([[0.7, 0.0, 0.0], [0.2, 0.0, 0.0]])
+        return env
+
+    fresh = make(scene, reference=reference_from_artifact(store, command, 2), imitation_gate=0.1)
+    torch.testing.assert_close(fresh.gate_velocity, heading_velocity(fresh))  # set at resets
+    env, instant = setup(0.1), setup(None)
+    env.gate_velocity.zero_()
+    average_velocity(env)  # rate dt / tau = 0.2: 0 -> 0.04 -> 0.072 m/s
+    average_velocity(env)
+    torch.testing.assert_close(env.gate_velocity[:, 0], torch.full((2,), 0.072), atol=2e-4, rtol=0)
+    before = instant.gate_velocity.clone()
+    average_velocity(instant)  # without tau: the average is not advanced
+    torch.testing.assert_close(instant.gate_velocity, before)
+    averaged, plain = env.rewards(), instant.rewards()
+    v = env.gate_velocity
+    expected_avg = torch.exp(-(((v[:, :2] - env.command[:, :2]) ** 2).sum(dim=1)) / 0.1)
+    expected_now = torch.exp(
+        -(((heading_velocity(env)[:, :2] - env.command[:, :2]) ** 2).sum(1)) / 0.1
+    )
+    for key in ("joint_pos", "keypoint_pos", "gait_contact", "gait_foot_height"):
+        torch.testing.assert_close(
+            averaged[key] / expected_avg, plain[key] / expected_now, rtol=1e-3, atol=1e-6
+        )
+    assert expected_avg[1] < 0.9 and expected_now[1] > 0.99  # on the command now, not on average
+    with pytest.raises(ValueError, match="imitation_gate_tau needs imitation_gate"):
+        TaskConfig(imitation_gate_tau=0.4)

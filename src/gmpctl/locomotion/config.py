@@ -94,6 +94,16 @@ class TaskConfig(_Model):
         "GMP policies: 0.8-1.3 rad/s RMS at 1.0 m/s, their references 0.12) keeps less of "
         "the imitation reward. None: the gate reads the linear velocity only.",
     )
+    imitation_gate_tau: float | None = Field(
+        default=None,
+        gt=0,
+        description="With imitation_gate: the gate compares the command with an exponential "
+        "moving average of the base velocity (heading-frame xy and yaw rate) of this time "
+        "constant (s), not with the instantaneous velocity. A walk's velocity swings within "
+        "each stride (the retargeted human walks: 0.14 m/s RMS about their 1 s mean), so the "
+        "instantaneous gate pays a human-like walker 0.83 (sigma 0.1) or 0.70 (sigma 0.05) "
+        "of the imitation terms and a gliding shuffle all of them. None: instantaneous.",
+    )
     r_dof: bool = Field(default=True, description="The joint-angle guidance term (ablation).")
     r_keypos: bool = Field(default=True, description="The keypoint guidance term (ablation).")
     anchor: Anchor = Field(
@@ -209,4 +219,6 @@ class TaskConfig(_Model):
             )
         if self.imitation_gate_yaw is not None and self.imitation_gate is None:
             raise ValueError("imitation_gate_yaw needs imitation_gate (the gate it is a factor of)")
+        if self.imitation_gate_tau is not None and self.imitation_gate is None:
+            raise ValueError("imitation_gate_tau needs imitation_gate (the gate it averages for)")
         return self

@@ -63,7 +63,7 @@ from gmpctl.locomotion.observations import ObsLayout, obs_layout, observe
 from gmpctl.locomotion.randomization import init_randomization, push_intervals, randomize
 from gmpctl.locomotion.reference import ReferenceGenerator, advance_reference, check_reference
 from gmpctl.locomotion.reset import reset
-from gmpctl.locomotion.rewards import reward_terms, update_contacts
+from gmpctl.locomotion.rewards import average_velocity, reward_terms, update_contacts
 from gmpctl.locomotion.scene import Scene, build_scene
 from gmpctl.locomotion.start import StartStates
 
@@ -155,6 +155,7 @@ class LocomotionEnv(VecEnv):
         z = lambda *s: torch.zeros(*s)  # noqa: E731
         self.actions, self.last_actions, self.last_last_actions = z(n, j), z(n, j), z(n, j)
         self.filtered_actions = z(n, j)  # the action filter's state (actions.pd_targets)
+        self.gate_velocity = z(n, 3)  # the gate's averaged velocity (rewards.average_velocity)
         self.last_dof_vel = z(n, j)
         self.air_time, self.raw_air_time = z(n, 2), z(n, 2)
         self.last_contact = torch.zeros(n, 2, dtype=torch.bool)
@@ -318,6 +319,7 @@ class LocomotionEnv(VecEnv):
         self._read()
         self.env_steps += self.num_envs
         self.air_time += self.dt * self.seen_contact
+        average_velocity(self)
         terms = self.rewards()
         self.lin_kernel_sum += self._lin_kernel
         update_contacts(self)

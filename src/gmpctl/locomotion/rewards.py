@@ -56,13 +56,33 @@ def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
     if env.reference is not None and ref is not None:
         terms |= _guidance_terms(env, ref, heading)
     if env.config.imitation_gate is not None:
-        gate = torch.exp(-env._lin_error / env.config.imitation_gate)
+        lin_error, yaw_error = env._lin_error, env._yaw_error
+        if env.config.imitation_gate_tau is not None:  # errors of the averaged velocity
+            diff = env.gate_velocity - env.command
+            lin_error, yaw_error = (diff[:, :2] ** 2).sum(dim=1), diff[:, 2] ** 2
+        gate = torch.exp(-lin_error / env.config.imitation_gate)
         if env.config.imitation_gate_yaw is not None:
-            gate = gate * torch.exp(-env._yaw_error / env.config.imitation_gate_yaw)
+            gate = gate * torch.exp(-yaw_error / env.config.imitation_gate_yaw)
         for key in IMITATION:
             if key in terms:
                 terms[key] = terms[key] * gate
     return terms
+
+
+def heading_velocity(env: LocomotionEnv) -> torch.Tensor:
+    """``(B, 3)`` the base's (vx, vy) in the heading frame and its yaw rate: the command's
+    components."""
+    v_h = into_heading(env.lin_vel_w, yaw(env.base_quat))
+    return torch.cat((v_h[:, :2], env.ang_vel_w[:, 2:3]), dim=1)
+
+
+def average_velocity(env: LocomotionEnv) -> None:
+    """Advance ``env.gate_velocity``, the moving average of :func:`heading_velocity` that
+    ``imitation_gate_tau`` sets (once per policy step, before the rewards)."""
+    tau = env.config.imitation_gate_tau
+    if tau is not None:
+        rate = min(env.dt / tau, 1.0)
+        env.gate_velocity += rate * (heading_velocity(env) - env.gate_velocity)
 
 
 def _task_terms(env: LocomotionEnv, heading: torch.Tensor) -> dict[str, torch.Tensor]:

@@ -276,6 +276,7 @@ _LATER_SETTINGS: dict[str, dict[str, Any]] = {
         "gait_phase": False,
         "imitation_gate": None,
         "imitation_gate_yaw": None,
+        "imitation_gate_tau": None,
     },
 }
 
