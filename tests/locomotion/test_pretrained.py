@@ -96,3 +96,20 @@ def test_the_gated_run_imports_with_its_command_and_gate(tmp_path: Path) -> None
     assert task.imitation_gate == 0.1 and task.guidance == "gmp"
     assert policy.manifest.metrics["env_steps"] > 10e6 and policy.manifest.metrics["run"]
     assert store.by_id(policy.manifest.inputs[0].id) is not None  # its command is there
+
+
+def test_the_filtered_run_imports_with_its_filter_and_averaged_settings(tmp_path: Path) -> None:
+    # pretrained/g1-walk-gated-filter.tar.xz: the most natural tracking row so far (JFID
+    # 1.15, MELV 2.74, no fall in 32 pushed episodes; README "The chatter"), kept to
+    # continue; its command travels with it, its prior (prior:fb075) does not
+    from gmpctl.locomotion.stage import settings_of
+
+    store = ArtifactStore(tmp_path / "store")
+    imported = import_bundle(store, BUNDLE.with_name("g1-walk-gated-filter.tar.xz"))
+    assert sorted(a.manifest.kind for a, new in imported if new) == ["command", "policy"]
+    policy = store.resolve("policy:g1-walk-gated-filter")
+    task = settings_of(policy).task
+    assert task.action_filter == 0.6 and task.imitation_gate == 0.05
+    assert task.commands.yaw == (-0.5, 0.5)
+    assert policy.manifest.metrics["env_steps"] > 6e6 and policy.manifest.metrics["run"]
+    assert store.by_id(policy.manifest.inputs[0].id) is not None
