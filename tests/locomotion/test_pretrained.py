@@ -12,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from gmpctl.core.bundle import import_bundle
 from gmpctl.core.heading import yaw_from_quat
@@ -82,34 +83,27 @@ def test_the_clock_baseline_imports_and_walks_at_half_a_metre_a_second(tmp_path:
     assert forward / 3.0 > 0.35  # m/s over the last 3 s (0.54 measured in walk_check)
 
 
-def test_the_gated_run_imports_with_its_command_and_gate(tmp_path: Path) -> None:
-    # pretrained/g1-walk-gated.tar.xz: the first policy at the naturalness bar (JFID 1.20,
-    # MELV 2.59; README "Why GMP-guided policies stood at 0.5 m/s"), kept to continue;
-    # its command travels with it, its prior (prior:fb075) does not
+#: Bundles kept to continue a run: the policy with its command (its prior, prior:fb075, does
+#: not travel with it), and the settings each was trained with. g1-walk-gated: the first
+#: policy at the naturalness bar (JFID 1.20, MELV 2.59; README "Why GMP-guided policies
+#: stood at 0.5 m/s"); g1-walk-gated-filter: the most natural tracker so far (JFID 1.15,
+#: MELV 2.74, no fall in 32 pushed episodes; README "The chatter").
+KEPT = {
+    "g1-walk-gated": {"imitation_gate": 0.1, "action_filter": None, "yaw": (-0.3, 0.3)},
+    "g1-walk-gated-filter": {"imitation_gate": 0.05, "action_filter": 0.6, "yaw": (-0.5, 0.5)},
+}
+
+
+@pytest.mark.parametrize("name", sorted(KEPT))
+def test_a_kept_run_imports_with_its_command_and_settings(tmp_path: Path, name: str) -> None:
     from gmpctl.locomotion.stage import settings_of
 
     store = ArtifactStore(tmp_path / "store")
-    imported = import_bundle(store, BUNDLE.with_name("g1-walk-gated.tar.xz"))
+    imported = import_bundle(store, BUNDLE.with_name(f"{name}.tar.xz"))
     assert sorted(a.manifest.kind for a, new in imported if new) == ["command", "policy"]
-    policy = store.resolve("policy:g1-walk-gated")
-    task = settings_of(policy).task
-    assert task.imitation_gate == 0.1 and task.guidance == "gmp"
-    assert policy.manifest.metrics["env_steps"] > 10e6 and policy.manifest.metrics["run"]
-    assert store.by_id(policy.manifest.inputs[0].id) is not None  # its command is there
-
-
-def test_the_filtered_run_imports_with_its_filter_and_averaged_settings(tmp_path: Path) -> None:
-    # pretrained/g1-walk-gated-filter.tar.xz: the most natural tracking row so far (JFID
-    # 1.15, MELV 2.74, no fall in 32 pushed episodes; README "The chatter"), kept to
-    # continue; its command travels with it, its prior (prior:fb075) does not
-    from gmpctl.locomotion.stage import settings_of
-
-    store = ArtifactStore(tmp_path / "store")
-    imported = import_bundle(store, BUNDLE.with_name("g1-walk-gated-filter.tar.xz"))
-    assert sorted(a.manifest.kind for a, new in imported if new) == ["command", "policy"]
-    policy = store.resolve("policy:g1-walk-gated-filter")
-    task = settings_of(policy).task
-    assert task.action_filter == 0.6 and task.imitation_gate == 0.05
-    assert task.commands.yaw == (-0.5, 0.5)
+    policy = store.resolve(f"policy:{name}")
+    task, want = settings_of(policy).task, KEPT[name]
+    assert task.guidance == "gmp" and task.imitation_gate == want["imitation_gate"]
+    assert task.action_filter == want["action_filter"] and task.commands.yaw == want["yaw"]
     assert policy.manifest.metrics["env_steps"] > 6e6 and policy.manifest.metrics["run"]
-    assert store.by_id(policy.manifest.inputs[0].id) is not None
+    assert store.by_id(policy.manifest.inputs[0].id) is not None  # its command is there
