@@ -22,6 +22,7 @@ import json
 import torch
 
 from gmpctl.core.store import ArtifactStore
+from gmpctl.locomotion.rewards import heading_velocity
 from gmpctl.locomotion.rollout import eval_env
 from gmpctl.locomotion.stage import load_policy
 
@@ -66,7 +67,7 @@ def breakdown(store: ArtifactStore, ref: str, vx: float, args: argparse.Namespac
                 if key.startswith("/reward/") and key != "/reward/clipped_fraction":
                     sums[key[8:]] = sums.get(key[8:], 0.0) + float(value) / env.dt
             clipped += float(reward.mean()) / env.dt  # after the clip, with termination
-            speed += float(env._heading_velocity()[:, 0].mean())
+            speed += float(heading_velocity(env)[:, 0].mean())
     n = steps - warm
     total = sum(v for k, v in sums.items() if k != "termination")
     return {

@@ -53,17 +53,20 @@ from gmpctl.locomotion.curriculum import (
     update_curriculum,
 )
 from gmpctl.locomotion.frames import (
-    into_heading,
     quat_rotate,
     quat_rotate_inverse,
     robot_features,
-    yaw,
 )
 from gmpctl.locomotion.observations import ObsLayout, obs_layout, observe
 from gmpctl.locomotion.randomization import init_randomization, push_intervals, randomize
 from gmpctl.locomotion.reference import ReferenceGenerator, advance_reference, check_reference
 from gmpctl.locomotion.reset import reset
-from gmpctl.locomotion.rewards import average_velocity, reward_terms, update_contacts
+from gmpctl.locomotion.rewards import (
+    average_velocity,
+    heading_velocity,
+    reward_terms,
+    update_contacts,
+)
 from gmpctl.locomotion.scene import Scene, build_scene
 from gmpctl.locomotion.start import StartStates
 
@@ -346,7 +349,7 @@ class LocomotionEnv(VecEnv):
         log["/episode/fall_rate"] = fell.float().mean()
         if self.config.only_positive_rewards:
             log["/reward/clipped_fraction"] = log_clipped
-        err = (self._heading_velocity()[:, :2] - self.command[:, :2]).norm(dim=1)
+        err = (heading_velocity(self)[:, :2] - self.command[:, :2]).norm(dim=1)
         log["/tracking/lin_vel_error"] = err.mean()
         done_ids = dones.nonzero().flatten()
         if done_ids.numel():
@@ -369,9 +372,6 @@ class LocomotionEnv(VecEnv):
         out = {k: total / max(count, 1) for k, (total, count) in self.log_sums.items()}
         self.log_sums = {}
         return out
-
-    def _heading_velocity(self) -> torch.Tensor:
-        return into_heading(self.lin_vel_w, yaw(self.base_quat))
 
     def _resample_and_push(self) -> None:
         self.to_resample -= 1
