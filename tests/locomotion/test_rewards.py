@@ -211,6 +211,23 @@ def test_flight_and_feet_bounce_on_raw_contacts(scene: Scene) -> None:
     assert t["feet_bounce"].tolist() == [0.0, -40.0]
 
 
+def test_feet_slip_on_raw_contacts(scene: Scene) -> None:
+    assert "feet_slip" not in make(scene).rewards()  # weight 0 in the shipped profile
+    env = make(scene, _with_weights(feet_slip=-3.0))
+    place(env, *standing(env))
+    left, right = env.foot_key
+    env.prev_keypoints = env.keypoints.clone()
+    # env 0: the left foot slid 6 mm forward and 8 mm sideways in the 20 ms step (0.5 m/s),
+    # on the floor; the right foot rose 1 cm (vertical motion is not a slip)
+    # env 1: the same motions with the left foot off the floor (a swing, no slip)
+    env.prev_keypoints[:, left, :2] -= torch.tensor([0.3, 0.4]) * env.dt
+    env.prev_keypoints[:, right, 2] -= 0.01
+    env.contact = torch.tensor([[True, True], [False, True]])
+    t = env.rewards()
+    assert t["feet_slip"][0] == pytest.approx(-3.0 * 0.25, rel=1e-4)
+    assert t["feet_slip"][1] == pytest.approx(0.0, abs=1e-6)
+
+
 def test_raw_air_time_counts_the_steps_off_the_floor(scene: Scene) -> None:
     env = make(scene)
     place(env, *standing(env))

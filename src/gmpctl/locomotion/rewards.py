@@ -146,15 +146,20 @@ def _regularization_terms(env: LocomotionEnv, contact: torch.Tensor) -> dict[str
 
 
 def _bounce_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
-    """Flight and bounces on the raw contacts (profile weights 0: the terms are left out).
-    Flight: neither foot on the floor, both seen on it since the reset. A bounce: a raw
-    touchdown after at most ``rewards.feet_bounce_air`` s off the floor."""
+    """Flight, slips and bounces on the raw contacts (profile weights 0: the terms are left
+    out). Flight: neither foot on the floor, both seen on it since the reset. A slip: a
+    foot on the floor moving horizontally (its keypoint since the last policy step). A
+    bounce: a raw touchdown after at most ``rewards.feet_bounce_air`` s off the floor."""
     rw = env.profile.rewards
     reg = rw.regularization
     terms: dict[str, torch.Tensor] = {}
     if reg.flight.weight:
         flight = (~env.contact & env.seen_contact).all(dim=1)
         terms["flight"] = reg.flight.weight * flight.float()
+    if reg.feet_slip.weight:
+        feet = list(env.foot_key)
+        v = (env.keypoints[:, feet, :2] - env.prev_keypoints[:, feet, :2]) / env.dt
+        terms["feet_slip"] = reg.feet_slip.weight * ((v**2).sum(dim=-1) * env.contact).sum(dim=1)
     if reg.feet_bounce.weight:
         off = env.raw_air_time
         bounce = env.contact & ~env.last_contact & (off > 0) & (off <= rw.feet_bounce_air + 1e-6)

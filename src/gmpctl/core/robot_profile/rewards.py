@@ -94,6 +94,11 @@ class RegularizationRewards(_Strict):
         "most `rewards.feet_bounce_air` s: a foot bouncing off the floor, which the "
         "contact-filtered terms never see.",
     )
+    feet_slip: RewardTerm = _off(
+        "Penalty on the sum over the feet on the floor (raw contacts) of their "
+        "horizontal speed squared, (m/s)^2, from the foot keypoints' motion over the "
+        "policy step: a foot that slides or skates while it bears load.",
+    )
     termination: RewardTerm = Field(description="Reward on early termination (not timeout).")
 
 
