@@ -23,36 +23,35 @@ from pathlib import Path
 import numpy as np
 
 from gmpctl.core.commands import parse_schedule, schedule_frames
+from gmpctl.core.motion import Motion
 from gmpctl.core.store import ArtifactStore
 from gmpctl.locomotion.rollout import roll_out
+from gmpctl.retarget.quality import FEET, foot_skate
 
 SCHEDULE = "0:0; 2:0.5; 7:1.0; 12:1.0,0,0.3; 17:0"
 SEGMENTS = {"0.5": (4.0, 7.0), "1.0": (9.0, 12.0)}
 
 
-def slip(keypoint_pos: np.ndarray, contact: np.ndarray, fps: float) -> dict[str, float]:
-    """Figures of one foot: ``keypoint_pos (T, 3)`` m, ``contact (T,)`` bool."""
-    speed = np.linalg.norm(np.diff(keypoint_pos[:, :2], axis=0), axis=1) * fps
+def _feet(motion: Motion, lo: int, hi: int) -> dict[str, dict[str, float | None]]:
+    """Per foot over frames ``lo:hi``: the share on the floor, the median horizontal speed
+    between consecutive frames both on the floor (the retargeting gate's ``foot_skate``),
+    the mean of those speeds, and the path covered on the floor and off it."""
+    keys = [list(motion.keypoint_names).index(f) for f in motion.foot_names]
+    points = motion.keypoint_pos[lo:hi][:, keys].astype(np.float64)
+    contact = motion.foot_contact[lo:hi]
+    median = foot_skate(points, contact, float(motion.fps))
+    speed = np.linalg.norm(np.diff(points[..., :2], axis=0), axis=-1) * float(motion.fps)
     on = contact[1:] & contact[:-1]
-    return {
-        "contact_share": round(float(contact.mean()), 3),
-        "speed_on_floor_median": round(float(np.median(speed[on])), 3) if on.any() else None,
-        "speed_on_floor_mean": round(float(speed[on].mean()), 3) if on.any() else None,
-        "path_on_floor_m": round(float(speed[on].sum() / fps), 3),
-        "path_off_floor_m": round(float(speed[~on].sum() / fps), 3),
-    }
-
-
-def _feet(motion: object, lo: int, hi: int) -> dict[str, dict[str, float]]:
-    names = list(motion.keypoint_names)  # type: ignore[attr-defined]
-    out = {}
-    for f, foot in enumerate(motion.foot_names):  # type: ignore[attr-defined]
-        k = names.index(foot)
-        out[foot] = slip(
-            motion.keypoint_pos[lo:hi, k],  # type: ignore[attr-defined]
-            motion.foot_contact[lo:hi, f],  # type: ignore[attr-defined]
-            float(motion.fps),  # type: ignore[attr-defined]
-        )
+    out: dict[str, dict[str, float | None]] = {}
+    for f, (foot, side) in enumerate(zip(motion.foot_names, FEET, strict=True)):
+        s, o = speed[:, f], on[:, f]
+        out[foot] = {
+            "contact_share": round(float(contact[:, f].mean()), 3),
+            "speed_on_floor_median": round(median[side], 3) if o.any() else None,
+            "speed_on_floor_mean": round(float(s[o].mean()), 3) if o.any() else None,
+            "path_on_floor_m": round(float(s[o].sum() / motion.fps), 3),
+            "path_off_floor_m": round(float(s[~o].sum() / motion.fps), 3),
+        }
     return out
 
 
