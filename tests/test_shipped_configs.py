@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from gmpctl.cli.config_file import read_toml, resolve_config
+from gmpctl.command import FitCommandConfig, preset_config
 from gmpctl.locomotion.stage import TrainStageConfig
 from gmpctl.prior import FitPriorConfig
 
@@ -25,6 +26,11 @@ def test_a_shipped_config_validates(path: Path) -> None:
     if "train" in data:  # a fit-prior config
         config = resolve_config(FitPriorConfig, path, {})
         assert config.model_dump()
+        return
+    if "backprop" in data or "reward" in data:  # a fit-command config
+        base = preset_config("quick", "backprop", "unitree_g1").model_dump(mode="json")
+        command = resolve_config(FitCommandConfig, path, {}, base=base)
+        assert command.backprop.posterior_weight == data["backprop"]["posterior_weight"]
         return
     config = resolve_config(TrainStageConfig, path, {}, base={"profile": "unitree_g1"})
     assert config.task.model_dump() and config.ppo.num_envs > 0

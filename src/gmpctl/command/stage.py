@@ -64,16 +64,19 @@ class FitCommandConfig(BaseModel):
 
 #: Reward settings that differ by method (measured in benchmarks/command_methods.py):
 #: back-propagation follows the gradient of mean(z^2) exactly, so it takes a larger
-#: latent weight before tracking suffers; PPO's exploration noise already pays the penalty.
+#: latent weight before tracking suffers (1.0 before the posterior term; 0.3 with it, the
+#: nearest to the data of the weights measured on a free-bits 0.75 prior, README "More
+#: information in the latent"); PPO's exploration noise already pays the penalty.
 METHOD_REWARD: dict[str, dict[str, Any]] = {
     "ppo": {"w_latent": 0.05},
-    "backprop": {"w_latent": 1.0},
+    "backprop": {"w_latent": 0.3},
 }
 
-#: Named settings. ``quick`` fits the 15-minute CPU budget; ``paper`` trains longer on
-#: more rollouts (hours on a CPU, minutes on a GPU).
+#: Named settings. ``quick`` fits the 15-minute CPU budget, with the posterior term at
+#: weight 10 (it ties the encoder to the latents real motion uses at the commanded speed);
+#: ``paper`` trains longer on more rollouts (hours on a CPU, minutes on a GPU).
 PRESETS: dict[str, dict[str, Any]] = {
-    "quick": {},
+    "quick": {"backprop": {"posterior_weight": 10.0}},
     "paper": {
         "ppo": {"num_envs": 4096, "iterations": 3000, "checkpoint_every": 100},
         "backprop": {"num_envs": 2048, "iterations": 10000, "checkpoint_every": 500},

@@ -49,7 +49,7 @@ class TrainConfig(BaseModel):
 
     model: ModelConfig = Field(default_factory=ModelConfig, description="CVAE sizes.")
     epochs: int = Field(default=60, ge=1, description="Passes over all training windows.")
-    batch_size: int = Field(default=128, ge=1, description="Windows per optimiser step.")
+    batch_size: int = Field(default=256, ge=1, description="Windows per optimiser step.")
     window: int = Field(
         default=16, ge=2, description="Consecutive frames per training window (steps + 1)."
     )
@@ -60,7 +60,7 @@ class TrainConfig(BaseModel):
     w_rec: float = Field(default=1.0, ge=0, description="Weight of the reconstruction MSE.")
     beta: float = Field(default=0.1, ge=0, description="Weight of the KL term.")
     free_bits: float = Field(
-        default=0.1, ge=0, description="Free bits: nats per latent dim the KL term ignores."
+        default=0.75, ge=0, description="Free bits: nats per latent dim the KL term ignores."
     )
     kl_anneal: float = Field(
         default=0.2, ge=0, le=1, description="Fraction of epochs over which beta ramps from 0."
@@ -77,11 +77,11 @@ PRESETS: dict[str, dict[str, Any]] = {
     "quick": {
         "epochs": 60,
         "window": 16,
-        "batch_size": 128,
+        "batch_size": 256,
         "lr_start": 1e-3,
         "lr_end": 3e-5,
         "beta": 0.1,
-        "free_bits": 0.1,
+        "free_bits": 0.75,
         "kl_anneal": 0.2,
         "sampling": {"start": 0.1, "end": 0.5, "p_max": 1.0},
     },
