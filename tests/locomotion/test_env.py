@@ -185,6 +185,31 @@ def test_randomization_off_keeps_the_nominal_model(scene: Scene) -> None:
     torch.testing.assert_close(a, b)  # no observation noise
 
 
+def test_the_floor_friction_is_every_floor_contacts(scene: Scene) -> None:
+    # MuJoCo takes a contact's friction from the geom of higher priority; the G1's feet
+    # carry priority 1 (friction 0.6), so the floor must outrank them for the randomised
+    # floor friction to reach the feet.
+    import mujoco
+
+    model = scene.model
+    floor = model.geom("floor").id
+    seen = []
+    for mu in (0.4, 1.2):
+        model.geom_friction[floor, 0] = mu
+        data = mujoco.MjData(model)
+        data.qpos[2] += 0.05
+        for _ in range(100):
+            mujoco.mj_step(model, data)
+        frictions = [
+            c.friction[0] for c in data.contact[: data.ncon] if floor in (c.geom1, c.geom2)
+        ]
+        assert len(frictions) >= 4  # the robot stands on its feet
+        np.testing.assert_allclose(frictions, mu)
+        seen.append(frictions)
+    model.geom_friction[floor, 0] = 1.0
+    assert seen[0] != seen[1]
+
+
 def test_a_reference_of_another_robot_or_rate_is_refused() -> None:
     from types import SimpleNamespace
 

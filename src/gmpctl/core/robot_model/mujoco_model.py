@@ -83,12 +83,19 @@ def _add_scene(spec: mujoco.MjSpec) -> None:
     floor_material = spec.add_material(name="gmpctl_floor", texrepeat=[1.0, 1.0], reflectance=0.0)
     floor_material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "gmpctl_floor_grid"
     floor_material.texuniform = True
+    # The floor outranks every robot geom, so its friction (the one domain randomisation
+    # draws) is every floor contact's: MuJoCo takes a contact's parameters from the geom of
+    # higher priority, and Menagerie's G1 feet carry priority 1 with friction 0.6, which
+    # made every floor contact 0.6 whatever the floor's friction was.
+    priority = max((int(g.priority) for g in spec.geoms), default=0) + 1
     spec.worldbody.add_geom(
         name=FLOOR_GEOM,
         type=mujoco.mjtGeom.mjGEOM_PLANE,
         size=[0.0, 0.0, 0.05],
         material="gmpctl_floor",
         group=0,
+        priority=priority,
+        friction=[1.0, 0.005, 0.0001],
     )
     spec.worldbody.add_light(
         name="gmpctl_sun",
