@@ -50,8 +50,8 @@ gmpctl play command:unitree_g1 --schedule '0:0,0,0; 2:1.0,0,0; 6:1.0,0,0.3; 9:0,
 gmpctl play policy:unitree_g1-gmp --schedule '0:0; 1:0.5; 2:1.0; 3:1.5' --seconds 4 \
   --video out/policy_rollout.mp4 --plot out/policy_velocity_tracking.png
 echo "== the pretrained run (pretrained/, 40.0 M steps on this project's 2-core CPU; it moves forward with a shuffle, not yet a natural walk): import, roll out"
-# its own store: the demo's prior and encoder above have the same ids as the bundled ones
-# (same stages and configs) but not necessarily the same bytes (another machine)
+# its own store: the bundle's prior and encoder were fitted with earlier quick presets
+# (free bits 0.1), so they are other artifacts than the demo's above, under the same names
 PRETRAINED="${STORE}-pretrained"
 gmpctl artifacts import pretrained/g1-gmp-walk.tar.xz --store "$PRETRAINED"
 gmpctl play policy:g1-gmp-walk --store "$PRETRAINED" \

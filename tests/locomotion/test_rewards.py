@@ -228,6 +228,44 @@ def test_feet_slip_on_raw_contacts(scene: Scene) -> None:
     assert t["feet_slip"][1] == pytest.approx(0.0, abs=1e-6)
 
 
+def test_single_stance_pays_a_swing_by_its_length_and_a_tap_nothing(scene: Scene) -> None:
+    assert "single_stance" not in make(scene).rewards()  # weight 0 in the shipped profile
+    env = make(scene, _with_weights(single_stance=5.0))
+    place(env, *standing(env))
+    env.command[:] = torch.tensor([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    env.seen_contact[:] = True
+    env.last_contact[:] = True
+    env.air_time = torch.zeros(2, 2)
+    env.contact_time = torch.full((2, 2), 0.5)  # both feet on the floor for 0.5 s
+    # env 0: the left foot swings for three steps; env 1: it taps (one step off)
+    raw = [
+        [[False, True], [False, True]],
+        [[False, True], [True, True]],
+        [[False, True], [True, True]],
+        [[True, True], [True, True]],
+    ]
+    paid = []
+    for contact in raw:
+        env.air_time += env.dt * env.seen_contact  # as LocomotionEnv.step does
+        env.contact = torch.tensor(contact)
+        paid.append(env.rewards()["single_stance"].tolist())
+        update_contacts(env)
+    dt = env.dt
+    # the first step off is hidden by the contact filter (double support), then single
+    # support: the swing foot's 1 and 2 steps in the air against the stance foot's 0.54
+    # and 0.56 s on the floor
+    expected = [[0.0, 0.0], [5.0 * dt, 0.0], [5.0 * 2 * dt, 0.0], [0.0, 0.0]]
+    assert paid == [pytest.approx(row, abs=1e-6) for row in expected]
+    # capped at feet_air_time_cap (0.4 s); nothing while commanded to stand
+    env.contact = torch.tensor([[False, True], [False, True]])
+    env.last_contact = env.contact.clone()
+    env.air_time = torch.tensor([[0.7, 0.0], [0.7, 0.0]])
+    env.contact_time = torch.tensor([[0.0, 0.9], [0.0, 0.9]])
+    env.command[1] = 0.0
+    t = env.rewards()["single_stance"]
+    assert t.tolist() == pytest.approx([5.0 * 0.4, 0.0])
+
+
 def test_raw_air_time_counts_the_steps_off_the_floor(scene: Scene) -> None:
     env = make(scene)
     place(env, *standing(env))

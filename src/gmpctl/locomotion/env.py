@@ -161,6 +161,7 @@ class LocomotionEnv(VecEnv):
         self.gate_velocity = z(n, 3)  # the gate's averaged velocity (rewards.average_velocity)
         self.last_dof_vel = z(n, j)
         self.air_time, self.raw_air_time = z(n, 2), z(n, 2)
+        self.contact_time = z(n, 2)
         self.last_contact = torch.zeros(n, 2, dtype=torch.bool)
         self.seen_contact = torch.zeros(n, 2, dtype=torch.bool)
         self.last_filtered_contact = torch.zeros(n, 2, dtype=torch.bool)

@@ -146,10 +146,11 @@ def _regularization_terms(env: LocomotionEnv, contact: torch.Tensor) -> dict[str
 
 
 def _bounce_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
-    """Flight, slips and bounces on the raw contacts (profile weights 0: the terms are left
-    out). Flight: neither foot on the floor, both seen on it since the reset. A slip: a
-    foot on the floor moving horizontally (its keypoint since the last policy step). A
-    bounce: a raw touchdown after at most ``rewards.feet_bounce_air`` s off the floor."""
+    """Flight, slips and bounces on the raw contacts, and single stance on the filtered
+    ones (profile weights 0: the terms are left out). Flight: neither foot on the floor,
+    both seen on it since the reset. A slip: a foot on the floor moving horizontally (its
+    keypoint since the last policy step). A bounce: a raw touchdown after at most
+    ``rewards.feet_bounce_air`` s off the floor. Single stance: :func:`_single_stance`."""
     rw = env.profile.rewards
     reg = rw.regularization
     terms: dict[str, torch.Tensor] = {}
@@ -164,7 +165,22 @@ def _bounce_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
         off = env.raw_air_time
         bounce = env.contact & ~env.last_contact & (off > 0) & (off <= rw.feet_bounce_air + 1e-6)
         terms["feet_bounce"] = reg.feet_bounce.weight * bounce.sum(dim=1).float()
+    if reg.single_stance.weight:
+        terms["single_stance"] = reg.single_stance.weight * _single_stance(env)
     return terms
+
+
+def _single_stance(env: LocomotionEnv) -> torch.Tensor:
+    """``(B,)`` while moving with exactly one foot on the floor (filtered contacts), the
+    shorter of the feet's times in their current phase, s, capped at
+    ``rewards.feet_air_time_cap``; 0 otherwise."""
+    contact = env.contact | env.last_contact
+    stance = (env.contact_time + env.dt) * contact  # on the floor through this step
+    phase = torch.where(contact, stance, env.air_time).min(dim=1).values
+    cap = env.profile.rewards.feet_air_time_cap
+    if cap is not None:
+        phase = phase.clamp(max=cap)
+    return phase * ((contact.sum(dim=1) == 1) & env._moving())
 
 
 def _excess_force(env: LocomotionEnv) -> torch.Tensor:
@@ -197,10 +213,12 @@ def update_contacts(env: LocomotionEnv) -> None:
     """The feet's contact bookkeeping after a step's rewards: the filtered contact (now or
     at the last step, legged_gym's), the feet seen on the floor since the reset, the air
     time, reset by a contact (a raw one with ``rewards.feet_air_time_unfiltered``), and the
-    time each foot has been off the floor on its raw contacts (``raw_air_time``)."""
+    time each foot has been off the floor on its raw contacts (``raw_air_time``) and on the
+    floor on its filtered ones (``contact_time``)."""
     filtered = env.contact | env.last_contact
     env.seen_contact |= filtered
     env.air_time *= ~(env.contact if env.profile.rewards.feet_air_time_unfiltered else filtered)
     env.raw_air_time = (env.raw_air_time + env.dt) * ~env.contact  # off since the last contact
+    env.contact_time = (env.contact_time + env.dt) * filtered  # on the floor (filtered)
     env.last_contact = env.contact
     env.last_filtered_contact = filtered

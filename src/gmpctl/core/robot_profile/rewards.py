@@ -99,6 +99,13 @@ class RegularizationRewards(_Strict):
         "horizontal speed squared, (m/s)^2, from the foot keypoints' motion over the "
         "policy step: a foot that slides or skates while it bears load.",
     )
+    single_stance: RewardTerm = _off(
+        "Reward per step of single support while commanded to move (filtered contacts), "
+        "the shorter of the two feet's times in their current phase (the stance foot's "
+        "time on the floor, the swing foot's in the air), capped at "
+        "`rewards.feet_air_time_cap` s: a step earns more the longer its swing, a tap "
+        "(hidden by the contact filter) nothing. Isaac Lab's biped air-time term.",
+    )
     termination: RewardTerm = Field(description="Reward on early termination (not timeout).")
 
 
