@@ -124,7 +124,7 @@ def _regularization_terms(env: LocomotionEnv, contact: torch.Tensor) -> dict[str
     air = (gain * first_contact).sum(dim=1) * moving
     on_floor = contact.sum(dim=1)
     support = torch.where(moving, on_floor == 1, on_floor == 2).float()
-    return {
+    terms = {
         "lin_vel_z": reg.lin_vel_z.weight * env.lin_vel_w[:, 2] ** 2,
         "ang_vel_xy": reg.ang_vel_xy.weight * (env.ang_vel_b[:, :2] ** 2).sum(dim=1),
         "orientation": reg.orientation.weight * (env.gravity_b[:, :2] ** 2).sum(dim=1),
@@ -143,14 +143,16 @@ def _regularization_terms(env: LocomotionEnv, contact: torch.Tensor) -> dict[str
         if reg.feet_force.weight  # off in the shipped profile: no work per step
         else torch.zeros(env.num_envs),
     } | _bounce_terms(env)
+    if reg.single_stance.weight:  # off in the shipped profile
+        terms["single_stance"] = reg.single_stance.weight * _single_stance(env, contact, moving)
+    return terms
 
 
 def _bounce_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
-    """Flight, slips and bounces on the raw contacts, and single stance on the filtered
-    ones (profile weights 0: the terms are left out). Flight: neither foot on the floor,
-    both seen on it since the reset. A slip: a foot on the floor moving horizontally (its
-    keypoint since the last policy step). A bounce: a raw touchdown after at most
-    ``rewards.feet_bounce_air`` s off the floor. Single stance: :func:`_single_stance`."""
+    """Flight, slips and bounces on the raw contacts (profile weights 0: the terms are left
+    out). Flight: neither foot on the floor, both seen on it since the reset. A slip: a
+    foot on the floor moving horizontally (its keypoint since the last policy step). A
+    bounce: a raw touchdown after at most ``rewards.feet_bounce_air`` s off the floor."""
     rw = env.profile.rewards
     reg = rw.regularization
     terms: dict[str, torch.Tensor] = {}
@@ -165,22 +167,19 @@ def _bounce_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
         off = env.raw_air_time
         bounce = env.contact & ~env.last_contact & (off > 0) & (off <= rw.feet_bounce_air + 1e-6)
         terms["feet_bounce"] = reg.feet_bounce.weight * bounce.sum(dim=1).float()
-    if reg.single_stance.weight:
-        terms["single_stance"] = reg.single_stance.weight * _single_stance(env)
     return terms
 
 
-def _single_stance(env: LocomotionEnv) -> torch.Tensor:
-    """``(B,)`` while moving with exactly one foot on the floor (filtered contacts), the
-    shorter of the feet's times in their current phase, s, capped at
+def _single_stance(env: LocomotionEnv, contact: torch.Tensor, moving: torch.Tensor) -> torch.Tensor:
+    """``(B,)`` while ``moving`` with exactly one foot on the floor (``contact``: filtered),
+    the shorter of the feet's times in their current phase, s, capped at
     ``rewards.feet_air_time_cap``; 0 otherwise."""
-    contact = env.contact | env.last_contact
     stance = (env.contact_time + env.dt) * contact  # on the floor through this step
     phase = torch.where(contact, stance, env.air_time).min(dim=1).values
     cap = env.profile.rewards.feet_air_time_cap
     if cap is not None:
         phase = phase.clamp(max=cap)
-    return phase * ((contact.sum(dim=1) == 1) & env._moving())
+    return phase * ((contact.sum(dim=1) == 1) & moving)
 
 
 def _excess_force(env: LocomotionEnv) -> torch.Tensor:
