@@ -263,6 +263,39 @@ def test_gait_preview_shows_the_frames_the_reference_follows_later(
     assert not torch.allclose(ref.preview_raw(3)[0], seen[0])
 
 
+def test_stand_reference_follows_the_prior_from_the_standing_frame_under_a_stop(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+    ref = reference_from_artifact(store, command, 2)
+    env = make(scene, 2, reference=ref, stand_reference=True)
+    s = ref.layout.slices
+    frame = env.stand_frame
+    assert frame is not None
+    # the standing frame: the default pose at rest, upright, at the keyframe's height
+    torch.testing.assert_close(frame[s["q"]], env.q_default)
+    assert float(frame[0]) == pytest.approx(float(env.init_qpos[env.bq + 2]))
+    assert float(frame[1:9].abs().max()) < 1e-6  # roll, pitch, base velocities
+    feet = frame[s["p_key"]].view(-1, 3)[list(env.foot_key), 2] + frame[0] - env.sole
+    assert float(feet.abs().max()) < 0.02  # soles on the floor
+    env.to_resample[:] = 10**6  # hold the commands: 0 stands, 1 walks
+    env.command[:] = torch.tensor([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    for _ in range(3):
+        env.step(torch.zeros(2, 21))
+    # the standing environment's frame is the prior's next frame from the standing frame
+    stand = ref.normalise(frame[None])
+    expected = ref.denormalise(ref._next(torch.zeros(1, 3), stand))
+    torch.testing.assert_close(ref.raw()[:1], expected)
+    assert not torch.allclose(ref.raw()[1:], expected, atol=1e-3)  # the walker's rolls on
+    # without the option the stop keeps the prior's own reference
+    plain = make(scene, 2, reference=reference_from_artifact(store, command, 2))
+    plain.to_resample[:] = 10**6
+    plain.command[:] = env.command
+    for _ in range(3):
+        plain.step(torch.zeros(2, 21))
+    assert not torch.allclose(plain.reference.raw()[:1], expected, atol=1e-3)
+
+
 def test_gait_preview_of_the_clock_is_the_clock_later_and_mirrors(scene: Scene) -> None:
     env = LocomotionEnv(
         PROFILE,

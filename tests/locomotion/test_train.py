@@ -13,7 +13,7 @@ from gmpctl.locomotion.config import Randomization, TaskConfig
 from gmpctl.locomotion.env import LocomotionEnv
 from gmpctl.locomotion.export import export_policy
 from gmpctl.locomotion.scene import Scene, build_scene
-from gmpctl.locomotion.train import PPOSettings, make_runner, train_policy
+from gmpctl.locomotion.train import PPOSettings, chunk_iterations, make_runner, train_policy
 
 PROFILE = load_robot_profile("unitree_g1")
 TINY = PPOSettings(
@@ -144,3 +144,11 @@ def test_mirror_loss_makes_the_policy_symmetric(scene: Scene, tmp_path: Path) ->
         runner, _, _ = train_policy(e, c, seed=0, run_dir=d, resume=False)
         gaps.append(_asymmetry(runner, e))
     assert gaps[1] < 0.5 * gaps[0], gaps
+
+
+def test_the_last_chunk_is_cut_to_the_minutes_left() -> None:
+    assert chunk_iterations(25, 1000.0, None) == 25  # the first chunk is not timed yet
+    assert chunk_iterations(25, 1000.0, 7.0) == 25  # 142 would fit
+    assert chunk_iterations(25, 70.0, 7.0) == 10
+    assert chunk_iterations(25, 3.0, 7.0) == 1  # at least one iteration
+    assert chunk_iterations(4, 70.0, 7.0) == 4  # never more than asked

@@ -118,6 +118,15 @@ class TaskConfig(_Model):
         "robot's own (what the prior would do next from where the robot is, over the "
         "next interval).",
     )
+    stand_reference: bool = Field(
+        default=False,
+        description="gmp: while an environment's command is a stand command (below 0.1 m/s "
+        "and 0.1 rad/s, as the gait terms read it), its reference is re-anchored every step "
+        "to the robot's standing frame (the default pose, upright, at rest), so the frame "
+        "the policy follows is what the prior does from standing. Off: the prior's own "
+        "reference under a zero command, which after a walk walks on (the shipped command "
+        "encoder's at 0.17 m/s).",
+    )
     action_base: ActionBase = Field(
         default="default",
         description="What the policy's action is an offset from: default (PD targets "

@@ -59,7 +59,12 @@ from gmpctl.locomotion.frames import (
 )
 from gmpctl.locomotion.observations import ObsLayout, obs_layout, observe
 from gmpctl.locomotion.randomization import init_randomization, push_intervals, randomize
-from gmpctl.locomotion.reference import ReferenceGenerator, advance_reference, check_reference
+from gmpctl.locomotion.reference import (
+    ReferenceGenerator,
+    advance_reference,
+    check_reference,
+    stand_frame,
+)
 from gmpctl.locomotion.reset import reset
 from gmpctl.locomotion.rewards import (
     average_velocity,
@@ -115,6 +120,7 @@ class LocomotionEnv(VecEnv):
         self.generator = torch.Generator().manual_seed(seed)
         self.rng = np.random.default_rng(seed)
         self._init_robot(profile)
+        self.stand_frame = stand_frame(self) if self.reference is not None else None
         cc = config.commands
         self.vx_max = (
             min(config.curriculum_vx_start, cc.vx[1]) if config.command_curriculum else cc.vx[1]

@@ -156,6 +156,45 @@ def check_reference(layout: Any, profile: RobotProfile) -> None:
         )
 
 
+def stand_frame(env: LocomotionEnv) -> torch.Tensor:
+    """``(D,)`` raw features of the robot standing at rest in its default pose (the scene's
+    keyframe, as resets start it, without their joint noise): the frame
+    ``TaskConfig.stand_reference`` anchors standing environments to."""
+    import mujoco
+
+    from gmpctl.locomotion.frames import robot_features
+
+    assert env.reference is not None
+    model = env.scene.model
+    data = mujoco.MjData(model)
+    data.qpos[:] = env.init_qpos
+    mujoco.mj_kinematics(model, data)
+    xpos = torch.from_numpy(data.xpos[env.key_bodies]).float()
+    xmat = torch.from_numpy(data.xmat[env.key_bodies]).float().view(-1, 3, 3)
+    keypoints = (xpos + torch.einsum("kij,kj->ki", xmat, env.key_local))[None]
+    qpos = torch.from_numpy(env.init_qpos).float()
+    rest = torch.zeros(1, 3)
+    return robot_features(
+        env.reference.layout,
+        qpos[None, env.bq : env.bq + 3],
+        qpos[None, env.bq + 3 : env.bq + 7],
+        rest,
+        rest,
+        qpos[None, env.q_adr],
+        keypoints,
+        torch.zeros_like(keypoints),
+    )[0]
+
+
+def anchor_standing(env: LocomotionEnv, ids: torch.Tensor) -> None:
+    """With ``TaskConfig.stand_reference``: anchor the environments of ``ids`` whose command
+    is a stand command to the standing frame (:func:`stand_frame`)."""
+    if not env.config.stand_reference or env.reference is None or env.stand_frame is None:
+        return
+    still = ids[~env._moving()[ids]]
+    env.reference.anchor(still, env.stand_frame.expand(int(still.numel()), -1))
+
+
 def advance_reference(
     env: LocomotionEnv, dones: torch.Tensor, kv: torch.Tensor, log: dict[str, torch.Tensor]
 ) -> None:
@@ -177,6 +216,7 @@ def advance_reference(
         reference.anchor(live_far, env.features(kv)[live_far])
     elif anchor == "continuous":
         reference.anchor(live, env.features(kv)[live])
+    anchor_standing(env, live)
     env.ref_next[live] = reference.advance_some(live, env.command[live])
     if env.gait_phase is not None:
         env.gait_phase.update(live, env.gait_targets(reference.raw()[live])[0][:, 0])

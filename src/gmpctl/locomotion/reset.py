@@ -11,6 +11,7 @@ import numpy as np
 import torch
 
 from gmpctl.core.commands import sample_commands, sample_intervals
+from gmpctl.locomotion.reference import anchor_standing
 from gmpctl.locomotion.rewards import heading_velocity
 
 if TYPE_CHECKING:
@@ -74,6 +75,7 @@ def reset(env: LocomotionEnv, ids: torch.Tensor) -> None:
         if start_feats is not None:
             feats[motion_ids] = torch.from_numpy(start_feats).float()
         env.reference.anchor(ids, feats)
+        anchor_standing(env, ids)
         env.ref_next[ids] = env.reference.advance_some(ids, env.command[ids])
         if env.gait_phase is not None:
             env.gait_phase.reset(ids, env.gait_targets(env.reference.raw()[ids])[0][:, 0])

@@ -44,8 +44,9 @@ class PPOSettings(PPOBase):
     max_minutes: float | None = Field(
         default=None,
         gt=0,
-        description="Stop after the chunk that passes this many minutes of this command's "
-        "wall time (a resumed run gets them afresh).",
+        description="Stop within about one iteration of this many minutes of this "
+        "command's wall time (the last chunk is shortened to fit, checkpointed as every "
+        "chunk; a resumed run gets the minutes afresh).",
     )
     warm_start_std: float | None = Field(
         default=None,
@@ -198,14 +199,19 @@ def train_policy(
         resumed_from = done
         began_now = time.perf_counter()  # --max-minutes: this invocation's budget
         began_all = began_now - (history[-1]["wall_s"] if history else 0.0)
+        per_iteration: float | None = None  # s, measured on this invocation's last chunk
         while done < config.max_iterations:
-            if config.max_minutes and time.perf_counter() - began_now > 60 * config.max_minutes:
-                break
             n = min(config.checkpoint_every, config.max_iterations - done)
+            if config.max_minutes:
+                left = 60 * config.max_minutes - (time.perf_counter() - began_now)
+                if left <= 0:
+                    break
+                n = chunk_iterations(n, left, per_iteration)
             began = time.perf_counter()
             runner.current_learning_iteration = done
             env.pop_log()
             runner.learn(n)
+            per_iteration = (time.perf_counter() - began) / n
             done += n
             record = _record(runner, env, done, n, time.perf_counter() - began)
             record["wall_s"] = time.perf_counter() - began_all
@@ -219,6 +225,16 @@ def train_policy(
                 on_chunk(done, record)
     log.close()
     return runner, history, resumed_from
+
+
+def chunk_iterations(n: int, left_s: float, per_iteration_s: float | None) -> int:
+    """Iterations of the next chunk: ``n``, or fewer where ``--max-minutes`` leaves
+    ``left_s`` seconds and an iteration takes ``per_iteration_s`` (None before the first
+    chunk has been timed), at least one; so a run stops within about one iteration of its
+    budget, not one whole chunk (25 iterations, 3 minutes at 512 environments here) past it."""
+    if per_iteration_s is None or per_iteration_s <= 0:
+        return n
+    return max(1, min(n, int(left_s / per_iteration_s)))
 
 
 def _layout_adapter(
