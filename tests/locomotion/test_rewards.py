@@ -566,6 +566,49 @@ def test_imitation_gate_scales_the_imitation_terms_by_the_tracking_error(
         torch.testing.assert_close(gated[key], plain[key])
 
 
+def test_imitation_gate_is_ramped_in_over_its_steps(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+    ref = reference_from_artifact(store, command, 2)
+    env = make(scene, reference=ref, imitation_gate=0.1, imitation_gate_ramp_steps=1000)
+    qpos, qvel = standing(env)
+    qvel[:, env.bv] = 0.2
+    place(env, qpos, qvel)
+    ref.anchor(torch.arange(2), env.features())
+    env.command[:] = torch.tensor([[0.7, 0.0, 0.0], [0.2, 0.0, 0.0]])
+    gate = torch.tensor([math.exp(-2.5), 1.0])  # 0.5 m/s short, on the command
+
+    def joint_pos(steps: float) -> torch.Tensor:
+        env.env_steps = steps
+        return env.rewards()["joint_pos"]
+
+    plain = joint_pos(0)  # the ramp's start: no gate
+    assert float(plain.min()) > 0.1
+    torch.testing.assert_close(joint_pos(500), plain * (0.5 + 0.5 * gate), rtol=1e-4, atol=1e-6)
+    torch.testing.assert_close(joint_pos(5000), plain * gate, rtol=1e-4, atol=1e-6)
+    with pytest.raises(ValueError, match="imitation_gate_ramp_steps needs imitation_gate"):
+        TaskConfig(imitation_gate_ramp_steps=1000)
+
+
+def test_the_raw_contact_penalties_are_ramped_in_with_the_others(scene: Scene) -> None:
+    from gmpctl.locomotion.rewards import PENALTIES
+
+    assert {"flight", "feet_bounce", "feet_slip"} <= set(PENALTIES)
+    reg = PROFILE.rewards.regularization.model_copy(
+        update={"flight": PROFILE.rewards.regularization.flight.model_copy(update={"weight": -30.0})}
+    )
+    profile = PROFILE.model_copy(
+        update={"rewards": PROFILE.rewards.model_copy(update={"regularization": reg})}
+    )
+    env = make(scene, profile=profile, penalty_start=0.25, penalty_ramp_steps=1000)
+    env.contact = torch.zeros(2, 2, dtype=torch.bool)  # both feet off the floor
+    env.seen_contact = torch.ones(2, 2, dtype=torch.bool)
+    assert float(env.rewards()["flight"][0]) == pytest.approx(-30.0 * 0.25)
+    env.env_steps = 2000
+    assert float(env.rewards()["flight"][0]) == pytest.approx(-30.0)
+
+
 def test_imitation_gate_yaw_without_the_gate_is_a_config_error() -> None:
     with pytest.raises(ValueError, match="imitation_gate_yaw needs imitation_gate"):
         TaskConfig(imitation_gate_yaw=0.5)

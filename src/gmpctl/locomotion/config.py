@@ -104,6 +104,16 @@ class TaskConfig(_Model):
         "instantaneous gate pays a human-like walker 0.83 (sigma 0.1) or 0.70 (sigma 0.05) "
         "of the imitation terms and a gliding shuffle all of them. None: instantaneous.",
     )
+    imitation_gate_ramp_steps: float = Field(
+        default=0.0,
+        ge=0,
+        description="With imitation_gate: environment steps over which the gate is ramped "
+        "in, from no gate (the imitation terms paid in full) to the full gate: the terms "
+        "are multiplied by 1 - r + r * gate, r = min(1, steps / this). Gated from the first "
+        "step, a robot that cannot yet track its command is paid almost nothing for "
+        "imitation, and nothing pays for staying up (a run from scratch learnt to stay up "
+        "4x slower). 0: the full gate from the start.",
+    )
     r_dof: bool = Field(default=True, description="The joint-angle guidance term (ablation).")
     r_keypos: bool = Field(default=True, description="The keypoint guidance term (ablation).")
     anchor: Anchor = Field(
@@ -228,6 +238,8 @@ class TaskConfig(_Model):
             )
         if self.imitation_gate_yaw is not None and self.imitation_gate is None:
             raise ValueError("imitation_gate_yaw needs imitation_gate (the gate it is a factor of)")
+        if self.imitation_gate_ramp_steps and self.imitation_gate is None:
+            raise ValueError("imitation_gate_ramp_steps needs imitation_gate (the gate it ramps in)")
         if self.imitation_gate_tau is not None and self.imitation_gate is None:
             raise ValueError("imitation_gate_tau needs imitation_gate (the gate it averages for)")
         return self

@@ -1,5 +1,6 @@
 """The task's curricula: the forward-command range widened as tracking improves, and the
-regularisation penalties ramped in over the first environment steps."""
+regularisation penalties and the imitation gate ramped in over the first environment
+steps."""
 
 from __future__ import annotations
 
@@ -38,6 +39,13 @@ def penalty_scale(env: LocomotionEnv) -> float:
         return 1.0
     done = min(1.0, env.env_steps / c.penalty_ramp_steps)
     return c.penalty_start + (1.0 - c.penalty_start) * done
+
+
+def gate_share(env: LocomotionEnv) -> float:
+    """How much of the imitation gate applies now (``imitation_gate_ramp_steps``): 0 at
+    the first step, 1 from the ramp's end on."""
+    steps = env.config.imitation_gate_ramp_steps
+    return 1.0 if steps <= 0 else min(1.0, env.env_steps / steps)
 
 
 def update_curriculum(env: LocomotionEnv, done_ids: torch.Tensor) -> None:

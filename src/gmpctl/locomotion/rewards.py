@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import torch
 
 from gmpctl.locomotion import gait
+from gmpctl.locomotion.curriculum import gate_share
 from gmpctl.locomotion.frames import into_heading, yaw
 
 if TYPE_CHECKING:
@@ -26,6 +27,9 @@ PENALTIES = (
     "dof_deviation",
     "self_collision",
     "feet_force",
+    "flight",
+    "feet_bounce",
+    "feet_slip",
 )
 
 #: The imitation terms the task's ``imitation_gate`` scales by the tracking kernel.
@@ -40,7 +44,8 @@ def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
     scale = env.penalty_scale()
     if scale != 1.0:
         for key in PENALTIES:
-            terms[key] = terms[key] * scale
+            if key in terms:  # the raw-contact terms are left out at weight 0
+                terms[key] = terms[key] * scale
     ref = env.reference.raw() if env.reference is not None else None
     if env.gait_source is not None:
         g = env.profile.rewards.gait
@@ -63,6 +68,9 @@ def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
         gate = torch.exp(-lin_error / env.config.imitation_gate)
         if env.config.imitation_gate_yaw is not None:
             gate = gate * torch.exp(-yaw_error / env.config.imitation_gate_yaw)
+        share = gate_share(env)
+        if share < 1.0:
+            gate = 1.0 - share + share * gate
         for key in IMITATION:
             if key in terms:
                 terms[key] = terms[key] * gate
