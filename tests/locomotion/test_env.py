@@ -295,6 +295,20 @@ def test_stand_reference_follows_the_prior_from_the_standing_frame_under_a_stop(
         plain.step(torch.zeros(2, 21))
     assert not torch.allclose(plain.reference.raw()[:1], expected, atol=1e-3)
 
+    # held with a preview: the preview generated once equals the one an anchor regenerates
+    held = make(scene, 2, reference=reference_from_artifact(store, command, 2), gait_preview=(1, 3))
+    gen, ids = held.reference, torch.tensor([0])
+    assert gen is not None and held.stand_frame is not None
+    gen.hold(ids, held.stand_frame)
+    gen.hold(torch.tensor([1]), held.stand_frame)  # the second one from the cache
+    assert not gen.stale.any()
+    after_hold = gen.advance_some(torch.arange(2), torch.zeros(2, 3))
+    preview = gen.ahead.clone()
+    gen.anchor(torch.arange(2), held.stand_frame.expand(2, -1))
+    torch.testing.assert_close(gen.advance_some(torch.arange(2), torch.zeros(2, 3)), after_hold)
+    torch.testing.assert_close(gen.ahead, preview)
+    torch.testing.assert_close(after_hold[0], after_hold[1])
+
 
 def test_gait_preview_of_the_clock_is_the_clock_later_and_mirrors(scene: Scene) -> None:
     env = LocomotionEnv(

@@ -59,6 +59,8 @@ class ReferenceGenerator:
         """``(B, horizon, D)`` normalised frames 1..horizon steps after ``state``."""
         self.stale = torch.zeros(num_envs, dtype=torch.bool, device=device)
         """Environments whose preview must be regenerated (anchored since)."""
+        self._held: tuple[torch.Tensor, torch.Tensor] | None = None
+        """:meth:`hold`'s raw frame and its preview ``(horizon, D)``, generated once."""
 
     def set_horizon(self, frames: int) -> None:
         """Generate ``frames`` frames ahead of the followed one (0: no preview)."""
@@ -66,6 +68,7 @@ class ReferenceGenerator:
         n, d = self.state.shape
         self.ahead = torch.zeros(n, self.horizon, d, device=self.state.device)
         self.stale[:] = True
+        self._held = None
 
     def preview_raw(self, k: int) -> torch.Tensor:
         """``(B, D)`` raw features of the frames ``k`` (1..horizon) steps after the current."""
@@ -94,6 +97,29 @@ class ReferenceGenerator:
         if ids.numel():
             self.state[ids] = self.normalise(raw.float())
             self.stale[ids] = True
+
+    @torch.no_grad()
+    def hold(self, ids: torch.Tensor, raw: torch.Tensor) -> None:
+        """Set the reference of environments ``ids`` to the one raw frame ``raw (D,)`` with
+        the preview the prior generates from it under a zero command, as :meth:`anchor`
+        and the next :meth:`advance_some` under a zero command would, but generated once
+        per frame and copied: the standing environments of ``stand_reference`` are held
+        at the same frame every step, and regenerating their preview each step made
+        training steps up to 2x slower."""
+        if not ids.numel():
+            return
+        z = self.normalise(raw[None].float())
+        key = raw.detach().clone()
+        if self._held is None or not torch.equal(self._held[0], key):
+            ahead, cur, zero = [], z, torch.zeros(1, 3, device=z.device)
+            for _ in range(self.horizon):
+                cur = self._next(zero, cur)
+                ahead.append(cur)
+            preview = torch.cat(ahead) if ahead else z.new_zeros(0, z.shape[1])
+            self._held = (key, preview)
+        self.state[ids] = z
+        self.ahead[ids] = self._held[1]
+        self.stale[ids] = False
 
     def _next(self, command: torch.Tensor, cur: torch.Tensor) -> torch.Tensor:
         return self.model.decode(self.encoder(command, cur), cur)
@@ -192,7 +218,7 @@ def anchor_standing(env: LocomotionEnv, ids: torch.Tensor) -> None:
     if not env.config.stand_reference or env.reference is None or env.stand_frame is None:
         return
     still = ids[~env._moving()[ids]]
-    env.reference.anchor(still, env.stand_frame.expand(int(still.numel()), -1))
+    env.reference.hold(still, env.stand_frame)
 
 
 def advance_reference(
