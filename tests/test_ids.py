@@ -140,3 +140,40 @@ def test_a_later_profile_setting_at_its_default_keeps_the_profile_hash() -> None
         update={"rewards": base.rewards.model_copy(update={"regularization": reg})}
     )
     assert forced.task_dict()["rewards"]["regularization"]["feet_force"]["weight"] == -0.01
+
+
+#: The settings every recorded config and profile hash has held since they were first
+#: hashed. A setting added since must be registered as a later setting
+#: (``gmpctl.locomotion.stage._LATER_SETTINGS``,
+#: ``gmpctl.core.robot_profile.profile.LATER_SETTINGS``), left out at its default, or every
+#: earlier run's folder and artifact id changes and ``--resume`` starts the run again.
+HASHED_TASK = {
+    "action_clip", "anchor", "command_curriculum", "commands", "curriculum_threshold",
+    "curriculum_vx_start", "episode_s", "gait", "guidance", "max_tilt_cos",
+    "min_base_height", "only_positive_rewards", "penalty_ramp_steps", "penalty_start",
+    "r_dof", "r_keypos", "randomization", "reanchor_error", "reanchor_every_s",
+    "start_from_motion",
+}  # fmt: skip
+HASHED_PPO = {
+    "checkpoint_every", "desired_kl", "entropy_coef", "epochs", "gamma", "hidden",
+    "init_std", "lam", "learning_rate", "max_iterations", "mini_batches", "num_envs",
+    "steps_per_env",
+}  # fmt: skip
+HASHED_REGULARIZATION = {
+    "action_rate", "action_smoothness", "ang_vel_xy", "dof_acc", "dof_deviation", "dof_vel",
+    "feet_air_time", "lin_vel_z", "no_fly", "orientation", "self_collision", "termination",
+    "torques",
+}  # fmt: skip
+
+
+def test_settings_added_later_are_registered_and_left_out_at_their_default() -> None:
+    from gmpctl.core.robot_profile import load_robot_profile
+    from gmpctl.locomotion.stage import TrainStageConfig, recorded_config
+
+    recorded = recorded_config(TrainStageConfig(profile="unitree_g1"), 0)
+    assert set(recorded["task"]) == HASHED_TASK, set(recorded["task"]) ^ HASHED_TASK
+    assert set(recorded["ppo"]) == HASHED_PPO, set(recorded["ppo"]) ^ HASHED_PPO
+    rewards = load_robot_profile("unitree_g1").task_dict()["rewards"]
+    assert set(rewards["regularization"]) == HASHED_REGULARIZATION
+    assert set(rewards) == {"feet_air_time_cap", "feet_air_time_target", "gait", "guidance",
+                            "regularization", "task"}  # fmt: skip

@@ -277,6 +277,8 @@ _LATER_SETTINGS: dict[str, dict[str, Any]] = {
         "imitation_gate": None,
         "imitation_gate_yaw": None,
         "imitation_gate_tau": None,
+        "imitation_gate_ramp_steps": 0.0,
+        "stand_reference": False,
     },
 }
 

@@ -194,6 +194,8 @@ LATER_SETTINGS: dict[str, dict[str, Any]] = {
         "feet_force": {"weight": 0.0, "sigma": None},
         "flight": {"weight": 0.0, "sigma": None},
         "feet_bounce": {"weight": 0.0, "sigma": None},
+        "feet_slip": {"weight": 0.0, "sigma": None},
+        "single_stance": {"weight": 0.0, "sigma": None},
     },
 }
 
