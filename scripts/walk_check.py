@@ -107,6 +107,9 @@ def _figures(r, items: list, frames: int, fps: float) -> dict:  # type: ignore[n
             "command": list(cmd),
             "vx_mean": round(float(vx[lo:hi].mean()), 3),
             "yaw_rate_mean": round(float(wz[lo:hi].mean()), 3),
+            # the segment's final second: at rest after a stop? (the 3 s mean of the stop
+            # segment holds the deceleration from 1.0 m/s as well)
+            "vx_mean_last_1s": round(float(vx[max(lo, hi - round(fps)) : hi].mean()), 3),
         }
         if r.reference is not None:  # what the GMP reference did, and how far the robot was
             ref = r.reference[lo:hi]
