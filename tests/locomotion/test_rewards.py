@@ -595,9 +595,8 @@ def test_the_raw_contact_penalties_are_ramped_in_with_the_others(scene: Scene) -
     from gmpctl.locomotion.rewards import PENALTIES
 
     assert {"flight", "feet_bounce", "feet_slip"} <= set(PENALTIES)
-    reg = PROFILE.rewards.regularization.model_copy(
-        update={"flight": PROFILE.rewards.regularization.flight.model_copy(update={"weight": -30.0})}
-    )
+    base = PROFILE.rewards.regularization
+    reg = base.model_copy(update={"flight": base.flight.model_copy(update={"weight": -30.0})})
     profile = PROFILE.model_copy(
         update={"rewards": PROFILE.rewards.model_copy(update={"regularization": reg})}
     )

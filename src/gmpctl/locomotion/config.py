@@ -239,7 +239,9 @@ class TaskConfig(_Model):
         if self.imitation_gate_yaw is not None and self.imitation_gate is None:
             raise ValueError("imitation_gate_yaw needs imitation_gate (the gate it is a factor of)")
         if self.imitation_gate_ramp_steps and self.imitation_gate is None:
-            raise ValueError("imitation_gate_ramp_steps needs imitation_gate (the gate it ramps in)")
+            raise ValueError(
+                "imitation_gate_ramp_steps needs imitation_gate (the gate it ramps in)"
+            )
         if self.imitation_gate_tau is not None and self.imitation_gate is None:
             raise ValueError("imitation_gate_tau needs imitation_gate (the gate it averages for)")
         return self
