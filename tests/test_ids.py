@@ -144,7 +144,7 @@ def test_a_later_profile_setting_at_its_default_keeps_the_profile_hash() -> None
 
 #: The settings every recorded config and profile hash has held since they were first
 #: hashed. A setting added since must be registered as a later setting
-#: (``gmpctl.locomotion.stage._LATER_SETTINGS``,
+#: (``gmpctl.locomotion.config.LATER_SETTINGS``,
 #: ``gmpctl.core.robot_profile.profile.LATER_SETTINGS``), left out at its default, or every
 #: earlier run's folder and artifact id changes and ``--resume`` starts the run again.
 HASHED_TASK = {

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -245,3 +245,22 @@ class TaskConfig(_Model):
         if self.imitation_gate_tau is not None and self.imitation_gate is None:
             raise ValueError("imitation_gate_tau needs imitation_gate (the gate it averages for)")
         return self
+
+
+#: Settings added after stage version 2 shipped, left out of the recorded config (and so
+#: of the artifact id and the run folder) while at their default: runs and artifacts made
+#: before they existed keep their ids, and ``--resume`` still finds their run folders.
+LATER_SETTINGS: dict[str, dict[str, Any]] = {
+    "ppo": {"symmetry": False, "warm_start_std": None, "mirror_loss": 0.0},
+    "task": {
+        "action_base": "default",
+        "action_filter": None,
+        "gait_preview": [],
+        "gait_phase": False,
+        "imitation_gate": None,
+        "imitation_gate_yaw": None,
+        "imitation_gate_tau": None,
+        "imitation_gate_ramp_steps": 0.0,
+        "stand_reference": False,
+    },
+}

@@ -71,11 +71,21 @@ def reset(env: LocomotionEnv, ids: torch.Tensor) -> None:
     env.to_resample[ids] = sample_intervals(cc, n, 1 / env.dt, env.generator)
     env.to_push[ids] = env._push_intervals(n)
     if env.reference is not None:
-        feats = env.features()[ids]
-        if start_feats is not None:
-            feats[motion_ids] = torch.from_numpy(start_feats).float()
-        env.reference.anchor(ids, feats)
-        anchor_standing(env, ids)
-        env.ref_next[ids] = env.reference.advance_some(ids, env.command[ids])
-        if env.gait_phase is not None:
-            env.gait_phase.reset(ids, env.gait_targets(env.reference.raw()[ids])[0][:, 0])
+        _anchor_reference(env, ids, motion_ids, start_feats)
+
+
+def _anchor_reference(
+    env: LocomotionEnv, ids: torch.Tensor, motion_ids: torch.Tensor, start_feats: np.ndarray | None
+) -> None:
+    """Anchor the reset environments' reference to their new state (the motion frame
+    for those started from the motion; the standing frame under stand commands with
+    ``stand_reference``) and advance it one frame."""
+    assert env.reference is not None
+    feats = env.features()[ids]
+    if start_feats is not None:
+        feats[motion_ids] = torch.from_numpy(start_feats).float()
+    env.reference.anchor(ids, feats)
+    anchor_standing(env, ids)
+    env.ref_next[ids] = env.reference.advance_some(ids, env.command[ids])
+    if env.gait_phase is not None:
+        env.gait_phase.reset(ids, env.gait_targets(env.reference.raw()[ids])[0][:, 0])

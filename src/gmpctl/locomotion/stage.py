@@ -27,7 +27,7 @@ from gmpctl.core.robot_profile import DEFAULT_PROFILE
 from gmpctl.core.runner import RunOptions, finish, start
 from gmpctl.core.runs import copy_tensorboard
 from gmpctl.core.store import Artifact, ArtifactStore, Plan
-from gmpctl.locomotion.config import TaskConfig
+from gmpctl.locomotion.config import LATER_SETTINGS, TaskConfig
 from gmpctl.locomotion.train import CHECKPOINT, AmpData, PPOSettings, train_policy
 from gmpctl.locomotion.warm_start import policy_layout
 
@@ -264,25 +264,6 @@ def _checkpoint_from_artifact(store: ArtifactStore, run_name: str, target: Path)
     print(f"gmpctl: resuming run {run_name} from {best.ref}", file=sys.stderr)
 
 
-#: Settings added after stage version 2 shipped, left out of the recorded config (and so
-#: of the artifact id and the run folder) while at their default: runs and artifacts made
-#: before they existed keep their ids, and ``--resume`` still finds their run folders.
-_LATER_SETTINGS: dict[str, dict[str, Any]] = {
-    "ppo": {"symmetry": False, "warm_start_std": None, "mirror_loss": 0.0},
-    "task": {
-        "action_base": "default",
-        "action_filter": None,
-        "gait_preview": [],
-        "gait_phase": False,
-        "imitation_gate": None,
-        "imitation_gate_yaw": None,
-        "imitation_gate_tau": None,
-        "imitation_gate_ramp_steps": 0.0,
-        "stand_reference": False,
-    },
-}
-
-
 #: Keys of a policy's recorded config that are not settings (added when it is recorded).
 _RECORDED_ONLY = ("seed", "profile_sha256")
 
@@ -306,7 +287,7 @@ def _dump(config: TrainStageConfig, exclude: dict[str, Any]) -> dict[str, Any]:
     from gmpctl.core.hashing import canonical_json, sha256_text, without_later_defaults
     from gmpctl.core.robot_profile import load_robot_profile
 
-    out = without_later_defaults(config.model_dump(mode="json", exclude=exclude), _LATER_SETTINGS)
+    out = without_later_defaults(config.model_dump(mode="json", exclude=exclude), LATER_SETTINGS)
     profile = load_robot_profile(config.profile)
     out["profile_sha256"] = sha256_text(canonical_json(profile.task_dict()))
     return out

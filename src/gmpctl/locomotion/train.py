@@ -180,22 +180,8 @@ def train_policy(
     log = (run_dir / LOG_FILE).open("a", encoding="utf-8")
     with contextlib.redirect_stdout(log):
         runner = make_runner(env, config, run_dir, device, amp)
-        done, history = 0, []
         path = run_dir / CHECKPOINT
-        if resume and not path.is_file():
-            print(
-                f"gmpctl: no checkpoint in {run_dir} to resume from: training from scratch",
-                file=sys.stderr,
-            )
-        if resume and path.is_file():
-            infos = resume_runner(runner, path, device)
-            history = list(infos["history"])
-            done = int(infos.get("iterations", history[-1]["iteration"] if history else 0))
-            env.load_curriculum_state(infos.get("env"))
-        elif init is not None:
-            init_weights(runner, init, device, _layout_adapter(env, init_layout, init))
-            if config.warm_start_std is not None:
-                set_action_std(runner, config.warm_start_std)
+        done, history = _start(runner, env, config, path, resume, device, init, init_layout)
         resumed_from = done
         began_now = time.perf_counter()  # --max-minutes: this invocation's budget
         began_all = began_now - (history[-1]["wall_s"] if history else 0.0)
@@ -225,6 +211,36 @@ def train_policy(
                 on_chunk(done, record)
     log.close()
     return runner, history, resumed_from
+
+
+def _start(
+    runner: Any,
+    env: LocomotionEnv,
+    config: PPOSettings,
+    path: Path,
+    resume: bool,
+    device: str,
+    init: Path | None,
+    init_layout: dict[str, Any] | None,
+) -> tuple[int, list[dict[str, float]]]:
+    """Resume from the checkpoint ``path`` or warm-start from ``init``; the iterations
+    done and the history so far."""
+    if resume and not path.is_file():
+        print(
+            f"gmpctl: no checkpoint in {path.parent} to resume from: the run starts afresh"
+            + (" from its warm start" if init is not None else ""),
+            file=sys.stderr,
+        )
+    if resume and path.is_file():
+        infos = resume_runner(runner, path, device)
+        history = list(infos["history"])
+        env.load_curriculum_state(infos.get("env"))
+        return int(infos.get("iterations", history[-1]["iteration"] if history else 0)), history
+    if init is not None:
+        init_weights(runner, init, device, _layout_adapter(env, init_layout, init))
+        if config.warm_start_std is not None:
+            set_action_std(runner, config.warm_start_std)
+    return 0, []
 
 
 def chunk_iterations(n: int, left_s: float, per_iteration_s: float | None) -> int:
