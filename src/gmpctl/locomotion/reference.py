@@ -104,8 +104,8 @@ class ReferenceGenerator:
         the preview the prior generates from it under a zero command, as :meth:`anchor`
         and the next :meth:`advance_some` under a zero command would, but generated once
         per frame and copied: the standing environments of ``stand_reference`` are held
-        at the same frame every step, and regenerating their preview each step made
-        training steps up to 2x slower."""
+        at the same frame every step, and regenerating their preview each step cost 4x
+        the reference's time per step (``benchmarks/reference_hold.py``)."""
         if not ids.numel():
             return
         z = self.normalise(raw[None].float())
