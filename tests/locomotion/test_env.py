@@ -296,7 +296,14 @@ def test_stand_reference_follows_the_prior_from_the_standing_frame_under_a_stop(
     assert not torch.allclose(plain.reference.raw()[:1], expected, atol=1e-3)
 
     # held with a preview: the preview generated once equals the one an anchor regenerates
-    held = make(scene, 2, reference=reference_from_artifact(store, command, 2), gait_preview=(1, 3))
+    assert plain.stand_frame is None  # computed only for the option
+    held = make(
+        scene,
+        2,
+        reference=reference_from_artifact(store, command, 2),
+        gait_preview=(1, 3),
+        stand_reference=True,
+    )
     gen, ids = held.reference, torch.tensor([0])
     assert gen is not None and held.stand_frame is not None
     gen.hold(ids, held.stand_frame)

@@ -53,6 +53,7 @@ from gmpctl.locomotion.curriculum import (
     update_curriculum,
 )
 from gmpctl.locomotion.frames import (
+    body_points,
     quat_rotate,
     quat_rotate_inverse,
     robot_features,
@@ -120,7 +121,9 @@ class LocomotionEnv(VecEnv):
         self.generator = torch.Generator().manual_seed(seed)
         self.rng = np.random.default_rng(seed)
         self._init_robot(profile)
-        self.stand_frame = stand_frame(self) if self.reference is not None else None
+        self.stand_frame = (
+            stand_frame(self) if self.reference is not None and config.stand_reference else None
+        )
         cc = config.commands
         self.vx_max = (
             min(config.curriculum_vx_start, cc.vx[1]) if config.command_curriculum else cc.vx[1]
@@ -194,7 +197,7 @@ class LocomotionEnv(VecEnv):
         self.dof_vel = qvel[:, self.v_adr]
         xpos = torch.from_numpy(b.xpos()[:, self.key_bodies]).float()
         xmat = torch.from_numpy(b.xmat()[:, self.key_bodies]).float().view(self.num_envs, -1, 3, 3)
-        self.keypoints = xpos + torch.einsum("bkij,kj->bki", xmat, self.key_local)
+        self.keypoints = body_points(xpos, xmat, self.key_local)
         self.torques = torch.from_numpy(np.array(b.actuator_force(), dtype=np.float32))
         sensors = torch.from_numpy(np.array(b.sensordata(), dtype=np.float32))
         s = self.scene.sensors

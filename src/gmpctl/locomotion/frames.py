@@ -10,6 +10,13 @@ import torch
 from gmpctl.core.features import FeatureLayout
 
 
+def body_points(xpos: torch.Tensor, xmat: torch.Tensor, local: torch.Tensor) -> torch.Tensor:
+    """World positions ``(..., K, 3)`` of points fixed in bodies: body positions ``xpos
+    (..., K, 3)``, rotation matrices ``xmat (..., K, 3, 3)``, body-frame offsets ``local
+    (K, 3)`` (the keypoints of the robot profile)."""
+    return xpos + torch.einsum("...kij,kj->...ki", xmat, local)
+
+
 def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
     """Rotate vectors ``(..., 3)`` by unit quaternions ``(..., 4)`` (wxyz)."""
     w, xyz = q[..., :1], q[..., 1:]

@@ -188,7 +188,7 @@ def stand_frame(env: LocomotionEnv) -> torch.Tensor:
     ``TaskConfig.stand_reference`` anchors standing environments to."""
     import mujoco
 
-    from gmpctl.locomotion.frames import robot_features
+    from gmpctl.locomotion.frames import body_points, robot_features
 
     assert env.reference is not None
     model = env.scene.model
@@ -197,7 +197,7 @@ def stand_frame(env: LocomotionEnv) -> torch.Tensor:
     mujoco.mj_kinematics(model, data)
     xpos = torch.from_numpy(data.xpos[env.key_bodies]).float()
     xmat = torch.from_numpy(data.xmat[env.key_bodies]).float().view(-1, 3, 3)
-    keypoints = (xpos + torch.einsum("kij,kj->ki", xmat, env.key_local))[None]
+    keypoints = body_points(xpos, xmat, env.key_local)[None]
     qpos = torch.from_numpy(env.init_qpos).float()
     rest = torch.zeros(1, 3)
     return robot_features(
