@@ -503,6 +503,12 @@ def test_gait_timing_costs_a_tap_while_the_clock_stands(scene: Scene) -> None:
     # t = 0.6 s: left at phase 0.75 (swing): the same lift-off is in phase and costs nothing
     env.episode_length_buf[:] = 29
     assert env.rewards()["gait_timing"].tolist() == pytest.approx([0.0, 0.0])
+    # a penalty: ramped in by the penalty curriculum as the regularisation is
+    env.episode_length_buf[:] = 19
+    env.config = env.config.model_copy(update={"penalty_start": 0.25, "penalty_ramp_steps": 1000})
+    assert env.rewards()["gait_timing"].tolist() == pytest.approx([0.25 * w, 0.0])
+    env.env_steps = 500
+    assert env.rewards()["gait_timing"].tolist() == pytest.approx([0.625 * w, 0.0])
 
 
 def test_curriculum_widens_the_forward_range_when_tracking_is_good(scene: Scene) -> None:

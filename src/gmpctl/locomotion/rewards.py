@@ -14,7 +14,9 @@ from gmpctl.locomotion.frames import into_heading, yaw
 if TYPE_CHECKING:
     from gmpctl.locomotion.env import LocomotionEnv
 
-#: The regularisation penalties the penalty curriculum scales.
+#: The penalties the penalty curriculum scales: the regularisation terms and the gait's
+#: timing penalty (unscaled, at -10 per out-of-phase event, it was 11% of a from-scratch
+#: run's positive reward and clipped 9% of its steps to zero at 2.5 M steps: README).
 PENALTIES = (
     "lin_vel_z",
     "ang_vel_xy",
@@ -30,6 +32,7 @@ PENALTIES = (
     "flight",
     "feet_bounce",
     "feet_slip",
+    "gait_timing",
 )
 
 #: The imitation terms the task's ``imitation_gate`` scales by the tracking kernel.
@@ -41,11 +44,6 @@ def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
     heading = yaw(env.base_quat)
     contact = env.contact | env.last_contact  # legged_gym's contact filter
     terms = _task_terms(env, heading) | _regularization_terms(env, contact)
-    scale = env.penalty_scale()
-    if scale != 1.0:
-        for key in PENALTIES:
-            if key in terms:  # the raw-contact terms are left out at weight 0
-                terms[key] = terms[key] * scale
     ref = env.reference.raw() if env.reference is not None else None
     if env.gait_source is not None:
         g = env.profile.rewards.gait
@@ -58,6 +56,11 @@ def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
             terms["gait_timing"] = g.timing.weight * gait.timing_mismatch(
                 contact, env.last_filtered_contact, ref_contact, env.seen_contact
             )
+    scale = env.penalty_scale()
+    if scale != 1.0:
+        for key in PENALTIES:
+            if key in terms:  # the raw-contact terms are left out at weight 0
+                terms[key] = terms[key] * scale
     if env.reference is not None and ref is not None:
         terms |= _guidance_terms(env, ref, heading)
     if env.config.imitation_gate is not None:
