@@ -3,10 +3,21 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
-from gmpctl.command.figures import real_at_speed
+from gmpctl.command import load_command
+from gmpctl.command.figures import (
+    NATURALNESS_SPEEDS,
+    TrackingConfig,
+    commanded_rollouts,
+    naturalness,
+    real_at_speed,
+)
+from gmpctl.command.stage import training_motions
+from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.core.motion import Motion
 from gmpctl.metrics.fid import frechet_distance
+from gmpctl.prior import jfid, to_motions
 from helpers import motion_of
 
 FPS = 50.0
@@ -35,3 +46,27 @@ def test_real_at_speed_scores_every_frame_at_that_speed_edges_included() -> None
     assert out["0.5"] is not None
     assert np.isclose(out["0.5"], frechet_distance(slow.joint_pos, every))
     assert out["1.5"] is None  # no frame within 0.2 m/s of 1.5
+
+
+def test_naturalness_scores_the_frames_after_the_settling_time(
+    command_store: tuple[ArtifactStore, Artifact],
+) -> None:
+    store, art = command_store
+    model = load_command(store, art)
+    prior_art = store.by_id(art.manifest.inputs[0].id)
+    assert prior_art is not None
+    train = training_motions(store, prior_art)
+    config = TrackingConfig(rollouts=3, seconds=1.0, settle_s=0.5)
+    out = naturalness(model.prior, model.encoder, train, config, seed=3)
+    fps = model.prior.layout.fps
+    settle, frames = round(0.5 * fps), round(1.5 * fps)
+    commands = [(v, 0.0, 0.0) for v in NATURALNESS_SPEEDS]
+    groups = commanded_rollouts(model.prior, model.encoder, commands, 3, frames, 3, config.noise)
+    for speed, feats in zip(NATURALNESS_SPEEDS, groups, strict=True):
+        key = f"{speed:g}"
+        scored = jfid(to_motions(feats[:, settle:], model.prior.layout), train)
+        whole = jfid(to_motions(feats, model.prior.layout), train)
+        assert out["JFID_command_per_speed"][key] == pytest.approx(scored, rel=1e-6)
+        assert out["JFID_command_per_speed_with_settle"][key] == pytest.approx(whole, rel=1e-6)
+        assert scored != pytest.approx(whole, rel=1e-6)  # the settling frames are left out
+    assert out["seconds"] == 1.0 and out["settle_s"] == 0.5

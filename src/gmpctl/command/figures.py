@@ -163,33 +163,43 @@ def naturalness(
     seed: int,
 ) -> dict[str, Any]:
     """JFID of command-following rollouts at the paper's speeds against the training
-    clips, and of unconditioned prior rollouts of the same length from the same starts."""
+    clips, and of unconditioned prior rollouts of the same length from the same starts.
+    As the tracking figures, the frames after ``config.settle_s`` are scored: the rollouts
+    start from random training frames (a run, a turn), and their first second is the
+    transition to the command, not motion that follows it (also reported, with the
+    settling frames, as ``JFID_command_per_speed_with_settle``)."""
     fps = prior.layout.fps
-    frames = round((config.settle_s + config.seconds) * fps)
+    settle = round(config.settle_s * fps)
+    frames = settle + round(config.seconds * fps)
     per_speed: dict[str, float | None] = {}
+    with_settle: dict[str, float | None] = {}
     followed: list[Motion] = []
     commands = [(speed, 0.0, 0.0) for speed in NATURALNESS_SPEEDS]
     groups = commanded_rollouts(
         prior, encoder, commands, config.rollouts, frames, seed, config.noise
     )
     for speed, feats in zip(NATURALNESS_SPEEDS, groups, strict=True):
-        motions = to_motions(feats, prior.layout)
+        motions = to_motions(feats[:, settle:], prior.layout)
         followed += motions
         per_speed[f"{speed:g}"] = jfid(motions, train) if motions else None
+        whole = to_motions(feats, prior.layout)
+        with_settle[f"{speed:g}"] = jfid(whole, train) if whole else None
     start = _starts(prior, config.rollouts * len(NATURALNESS_SPEEDS), seed)
     gen = torch.Generator().manual_seed(seed + 1)
     free = generate(prior.model, prior.mean, prior.std, start, frames, generator=gen)
-    free_motions = to_motions(free.double().cpu().numpy(), prior.layout)
+    free_motions = to_motions(free[:, settle:].double().cpu().numpy(), prior.layout)
     jfid_cmd = jfid(followed, train) if followed else None
     jfid_free = jfid(free_motions, train) if free_motions else None
     ratio = jfid_cmd / jfid_free if jfid_cmd is not None and jfid_free else None
     return {
         "JFID_command": jfid_cmd,
         "JFID_command_per_speed": per_speed,
+        "JFID_command_per_speed_with_settle": with_settle,
         "JFID_prior": jfid_free,
         "ratio_command_to_prior": ratio,
         "JFID_real_at_speed": real_at_speed(train, config.average_window_s),
-        "seconds": config.settle_s + config.seconds,
+        "seconds": config.seconds,
+        "settle_s": config.settle_s,
         "reference": "training clips of the prior",
         "note": "JFID_real_at_speed: the training frames whose stride-level forward speed is "
         f"within {SPEED_BAND} m/s of each speed (and |yaw rate| < {YAW_BAND} rad/s), against "
