@@ -89,7 +89,7 @@ def command_store(prior_store: tuple[ArtifactStore, Artifact]) -> tuple[Artifact
         "backprop",
         "unitree_g1",
         backprop={"num_envs": 32, "horizon": 10, "iterations": 6, "checkpoint_every": 3},
-        tracking={"rollouts": 3, "seconds": 2.0, "settle_s": 0.5},
+        tracking={"rollouts": 3, "seconds": 2.0, "settle_s": 0.5, "naturalness_rollouts": 3},
     )
     art, _ = run_fit_command(prior.ref, config, store, opts=RunOptions(seed=0))
     return store, art

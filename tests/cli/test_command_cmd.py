@@ -140,7 +140,7 @@ def test_config_file_sits_between_the_preset_and_the_flags(store: Path, tmp_path
     cfg = tmp_path / "command.toml"
     cfg.write_text(
         "[backprop]\niterations = 50\nnum_envs = 16\nhorizon = 8\n\n"
-        "[tracking]\nrollouts = 2\nseconds = 2.0\nsettle_s = 0.5\n"
+        "[tracking]\nrollouts = 2\nseconds = 2.0\nsettle_s = 0.5\nnaturalness_rollouts = 2\n"
     )
     args = ("fit-command", "--config", str(cfg), "--iterations", "2", "--json")
     res = gmpctl(*args, store=store)

@@ -56,7 +56,7 @@ def test_naturalness_scores_the_frames_after_the_settling_time(
     prior_art = store.by_id(art.manifest.inputs[0].id)
     assert prior_art is not None
     train = training_motions(store, prior_art)
-    config = TrackingConfig(rollouts=3, seconds=1.0, settle_s=0.5)
+    config = TrackingConfig(rollouts=2, seconds=1.0, settle_s=0.5, naturalness_rollouts=3)
     out = naturalness(model.prior, model.encoder, train, config, seed=3)
     fps = model.prior.layout.fps
     settle, frames = round(0.5 * fps), round(1.5 * fps)
@@ -69,4 +69,4 @@ def test_naturalness_scores_the_frames_after_the_settling_time(
         assert out["JFID_command_per_speed"][key] == pytest.approx(scored, rel=1e-6)
         assert out["JFID_command_per_speed_with_settle"][key] == pytest.approx(whole, rel=1e-6)
         assert scored != pytest.approx(whole, rel=1e-6)  # the settling frames are left out
-    assert out["seconds"] == 1.0 and out["settle_s"] == 0.5
+    assert out["seconds"] == 1.0 and out["settle_s"] == 0.5 and out["rollouts"] == 3

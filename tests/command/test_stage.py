@@ -13,7 +13,7 @@ from gmpctl.core.store import Artifact, ArtifactStore
 
 TINY = {
     "backprop": {"num_envs": 32, "horizon": 10, "iterations": 6, "checkpoint_every": 3},
-    "tracking": {"rollouts": 3, "seconds": 2.0, "settle_s": 0.5},
+    "tracking": {"rollouts": 3, "seconds": 2.0, "settle_s": 0.5, "naturalness_rollouts": 3},
 }
 
 

@@ -63,6 +63,12 @@ class TrackingConfig(BaseModel):
     noise: float = Field(
         default=0.0, ge=0, description="Latent noise std added at generation (0: deterministic)."
     )
+    naturalness_rollouts: int = Field(
+        default=32,
+        ge=1,
+        description="Start frames per speed of the naturalness figure (the presets: 128; at "
+        "32 its JFID ratio to real motion moved by up to 0.6 between seeds).",
+    )
 
 
 def label(command: Command) -> str:
@@ -175,16 +181,15 @@ def naturalness(
     with_settle: dict[str, float | None] = {}
     followed: list[Motion] = []
     commands = [(speed, 0.0, 0.0) for speed in NATURALNESS_SPEEDS]
-    groups = commanded_rollouts(
-        prior, encoder, commands, config.rollouts, frames, seed, config.noise
-    )
+    n = config.naturalness_rollouts
+    groups = commanded_rollouts(prior, encoder, commands, n, frames, seed, config.noise)
     for speed, feats in zip(NATURALNESS_SPEEDS, groups, strict=True):
         motions = to_motions(feats[:, settle:], prior.layout)
         followed += motions
         per_speed[f"{speed:g}"] = jfid(motions, train) if motions else None
         whole = to_motions(feats, prior.layout)
         with_settle[f"{speed:g}"] = jfid(whole, train) if whole else None
-    start = _starts(prior, config.rollouts * len(NATURALNESS_SPEEDS), seed)
+    start = _starts(prior, n * len(NATURALNESS_SPEEDS), seed)
     gen = torch.Generator().manual_seed(seed + 1)
     free = generate(prior.model, prior.mean, prior.std, start, frames, generator=gen)
     free_motions = to_motions(free[:, settle:].double().cpu().numpy(), prior.layout)
@@ -200,6 +205,7 @@ def naturalness(
         "JFID_real_at_speed": real_at_speed(train, config.average_window_s),
         "seconds": config.seconds,
         "settle_s": config.settle_s,
+        "rollouts": n,
         "reference": "training clips of the prior",
         "note": "JFID_real_at_speed: the training frames whose stride-level forward speed is "
         f"within {SPEED_BAND} m/s of each speed (and |yaw rate| < {YAW_BAND} rad/s), against "

@@ -75,11 +75,18 @@ METHOD_REWARD: dict[str, dict[str, Any]] = {
 #: Named settings. ``quick`` fits the 15-minute CPU budget, with the posterior term at
 #: weight 10 (it ties the encoder to the latents real motion uses at the commanded speed);
 #: ``paper`` trains longer on more rollouts (hours on a CPU, minutes on a GPU).
+#: The naturalness figure's start frames per speed in both presets: with 32 (the field's
+#: default, every command artifact before 2026-12-18) the JFID of the same encoder's
+#: command-following motion moved by up to 0.6x of the real-motion figure between seeds
+#: (README "Command encoder").
+_NATURALNESS = {"naturalness_rollouts": 128}
+
 PRESETS: dict[str, dict[str, Any]] = {
-    "quick": {"backprop": {"posterior_weight": 10.0}},
+    "quick": {"backprop": {"posterior_weight": 10.0}, "tracking": _NATURALNESS},
     "paper": {
         "ppo": {"num_envs": 4096, "iterations": 3000, "checkpoint_every": 100},
         "backprop": {"num_envs": 2048, "iterations": 10000, "checkpoint_every": 500},
+        "tracking": _NATURALNESS,
     },
 }
 
@@ -107,6 +114,7 @@ def preset_config(preset: str, method: Method, profile: str, **overrides: Any) -
 #: (hashed) config while at these defaults, so earlier artifacts keep their ids.
 _LATER_SETTINGS: dict[str, dict[str, Any]] = {
     "backprop": {"posterior_weight": 0.0, "posterior_batch": 256},
+    "tracking": {"naturalness_rollouts": 32},
 }
 
 
