@@ -42,6 +42,8 @@ def main() -> None:
         model.prior, model.encoder, training_motions(store, prior_art), tracking, args.seed
     )
     real = nat["JFID_real_at_speed"]
+    recorded = art.manifest.metrics.get("naturalness")
+    recorded = recorded if isinstance(recorded, dict) else {}
 
     def ratios(per_speed: dict) -> dict:
         return {
@@ -62,9 +64,7 @@ def main() -> None:
                 "seed": args.seed,
                 "settle_s": nat["settle_s"],
                 "seconds": nat["seconds"],
-                "manifest_JFID_command_per_speed": art.manifest.metrics.get("naturalness", {}).get(
-                    "JFID_command_per_speed"
-                ),
+                "manifest_JFID_command_per_speed": recorded.get("JFID_command_per_speed"),
             },
             indent=1,
         )

@@ -62,7 +62,7 @@ def summary(rows: dict[int, dict[str, float]], at: int, window: int) -> dict[str
     picked = [rows[i] for i in range(at - window + 1, at + 1) if i in rows]
     if not picked:
         return None
-    out = {"iterations": len(picked)}
+    out: dict[str, float] = {"iterations": len(picked)}
     for key in ("length", "clipped"):
         values = [r[key] for r in picked if key in r]
         if values:

@@ -14,8 +14,8 @@ from gmpctl.command.figures import (
     real_at_speed,
 )
 from gmpctl.command.stage import training_motions
-from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.core.motion import Motion
+from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.metrics.fid import frechet_distance
 from gmpctl.prior import jfid, to_motions
 from helpers import motion_of
