@@ -5,7 +5,7 @@ and of real training frames at those speeds, with the ratios issue 15 sets a tar
 
 Usage: ``python scripts/command_naturalness.py command:REF [--store artifacts] [--seed 0]
 [--rollouts N]`` (N start frames per speed; default: the encoder's recorded tracking
-config).
+config's `naturalness_rollouts`).
 Prints one JSON object. The encoder's own manifest keeps the figures of the code it was
 fitted with.
 """
@@ -37,7 +37,7 @@ def main() -> None:
         raise SystemExit(f"{art.ref}: its prior is not in {store.root}")
     tracking = TrackingConfig(**art.manifest.config.get("tracking", {}))
     if args.rollouts is not None:
-        tracking = tracking.model_copy(update={"rollouts": args.rollouts})
+        tracking = tracking.model_copy(update={"naturalness_rollouts": args.rollouts})
     nat = naturalness(
         model.prior, model.encoder, training_motions(store, prior_art), tracking, args.seed
     )
@@ -60,7 +60,7 @@ def main() -> None:
                 "JFID_command_per_speed_with_settle": nat["JFID_command_per_speed_with_settle"],
                 "ratio_to_real_with_settle": ratios(nat["JFID_command_per_speed_with_settle"]),
                 "JFID_real_at_speed": real,
-                "rollouts": tracking.rollouts,
+                "rollouts": tracking.naturalness_rollouts,
                 "seed": args.seed,
                 "settle_s": nat["settle_s"],
                 "seconds": nat["seconds"],
