@@ -89,11 +89,14 @@ def test_the_clock_baseline_imports_and_walks_at_half_a_metre_a_second(tmp_path:
 #: stood at 0.5 m/s"); g1-walk-gated-filter: the most natural tracker so far (JFID 1.15,
 #: MELV 2.74, no fall in 32 pushed episodes; README "The chatter"); g1-walk-gated-stance:
 #: the first at the bar's speeds and yaw rate (0.50 / 1.04 m/s, 0.33 rad/s; JFID 1.46, MELV
-#: 2.64), trained under the single-stance term (README "Friction reaches the feet").
+#: 2.64), trained under the single-stance term (README "Friction reaches the feet");
+#: g1-walk-scratch-vx06s: the from-scratch run with those settings, at 21.4 M steps, kept
+#: to resume (README "A from-scratch run to 21 M steps").
 KEPT = {
     "g1-walk-gated": {"imitation_gate": 0.1, "action_filter": None, "yaw": (-0.3, 0.3)},
     "g1-walk-gated-filter": {"imitation_gate": 0.05, "action_filter": 0.6, "yaw": (-0.5, 0.5)},
     "g1-walk-gated-stance": {"imitation_gate": 0.05, "action_filter": 0.6, "yaw": (-0.5, 0.5)},
+    "g1-walk-scratch-vx06s": {"imitation_gate": 0.05, "action_filter": 0.6, "yaw": (-0.5, 0.5)},
 }
 
 
