@@ -52,12 +52,7 @@ from gmpctl.locomotion.curriculum import (
     penalty_scale,
     update_curriculum,
 )
-from gmpctl.locomotion.frames import (
-    body_points,
-    quat_rotate,
-    quat_rotate_inverse,
-    robot_features,
-)
+from gmpctl.locomotion.frames import body_points, quat_rotate, quat_rotate_inverse, robot_features
 from gmpctl.locomotion.observations import ObsLayout, obs_layout, observe
 from gmpctl.locomotion.randomization import init_randomization, push_intervals, randomize
 from gmpctl.locomotion.reference import (
