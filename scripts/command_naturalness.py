@@ -20,6 +20,7 @@ from pathlib import Path
 from gmpctl.command import load_command
 from gmpctl.command.figures import TrackingConfig, naturalness, targets_met, tracking
 from gmpctl.command.stage import training_motions
+from gmpctl.core.errors import InputError, run_script
 from gmpctl.core.store import ArtifactStore
 
 
@@ -35,7 +36,7 @@ def main() -> None:
     model = load_command(store, art)
     prior_art = store.by_id(art.manifest.inputs[0].id)
     if prior_art is None:
-        raise SystemExit(f"{art.ref}: its prior is not in {store.root}")
+        raise InputError(f"{art.ref}: its prior is not in {store.root}")
     tracking_config = TrackingConfig(**art.manifest.config.get("tracking", {}))
     if args.rollouts is not None:
         tracking_config = tracking_config.model_copy(update={"naturalness_rollouts": args.rollouts})
@@ -76,4 +77,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)

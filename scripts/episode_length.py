@@ -20,6 +20,8 @@ import re
 from pathlib import Path
 from statistics import fmean
 
+from gmpctl.core.errors import InputError, run_script
+
 ITERATION = re.compile(r"Learning iteration (\d+)/")
 LENGTH = re.compile(r"Mean episode length:\s*([-\d.]+)")
 CLIPPED = re.compile(r"/reward/clipped_fraction:\s*([-\d.]+)")
@@ -83,11 +85,11 @@ def main() -> None:
         elif run.is_dir() and any(run.rglob("events.out.tfevents.*")):
             rows = parse_tensorboard(run)
         else:
-            raise SystemExit(f"{run}: no rsl_rl.log and no TensorBoard events")
+            raise InputError(f"{run}: no rsl_rl.log and no TensorBoard events")
         at = [int(x) for x in args.at.split(",") if x]
         result = {str(i): summary(rows, i, args.window) for i in at}
         print(json.dumps({"run": str(run), "last": max(rows, default=None), **result}))
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)
