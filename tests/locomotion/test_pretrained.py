@@ -113,3 +113,24 @@ def test_a_kept_run_imports_with_its_command_and_settings(tmp_path: Path, name: 
     assert task.action_filter == want["action_filter"] and task.commands.yaw == want["yaw"]
     assert policy.manifest.metrics["env_steps"] > 6e6 and policy.manifest.metrics["run"]
     assert store.by_id(policy.manifest.inputs[0].id) is not None  # its command is there
+
+
+def test_the_shipped_prior_is_the_one_the_kept_runs_commands_name(tmp_path: Path) -> None:
+    # pretrained/prior-fb075.tar.xz: prior:fb075 as the from-scratch run was trained with
+    # (rebuilt on 2026-12-22; a rebuild on another machine gives other weights under the
+    # same id, README "Fit to fit"), so a kept GMP policy plays on a fresh clone
+    store = ArtifactStore(tmp_path / "store")
+    imported = import_bundle(store, BUNDLE.with_name("prior-fb075.tar.xz"))
+    assert [a.manifest.kind for a, new in imported if new] == ["prior"]
+    prior = store.resolve("prior:fb075")
+    assert prior.manifest.metrics["free_bits"] == 0.75
+    import_bundle(store, BUNDLE.with_name("g1-walk-scratch-vx06s.tar.xz"))
+    policy = store.resolve("policy:g1-walk-scratch-vx06s")
+    command = store.by_id(policy.manifest.inputs[0].id)
+    assert command is not None and command.manifest.inputs[0].id == prior.manifest.id
+    fps = 50
+    commands = np.zeros((1, 4 * fps, 3))
+    commands[0, fps:, 0] = 0.5  # stand 1 s, then 0.5 m/s
+    (rec,) = roll_out(store, policy, commands)
+    assert not rec.fell
+    assert forward_progress(rec.motion, 2 * fps) / 2.0 > 0.25  # m/s (0.42 measured)
