@@ -465,6 +465,15 @@ def _no_motion() -> tuple[str, int]:
     return "\n".join(lines), len(lines)
 
 
+def _shifted_value() -> tuple[str, int]:
+    # frame 1 one value short, frame 2 one over: the block's total is right, a line is not
+    lines = [*GOOD_LINES]
+    first, second = _frame_line(1) - 1, _frame_line(2) - 1
+    head, last = lines[first].rsplit(" ", 1)
+    lines[first], lines[second] = head, lines[second] + " " + last
+    return "\n".join(lines), _frame_line(1)
+
+
 def _more_frames() -> tuple[str, int]:
     return GOOD + GOOD_LINES[_frame_line(0) - 1] + "\n", _frame_line(3)
 
@@ -474,6 +483,7 @@ MALFORMED: dict[str, tuple[Callable[[], tuple[str, int]], str]] = {
     "more_frames": (_more_frames, "more frame lines"),
     "too_few_values": (_edit_frame(1, lambda s: s.rsplit(" ", 1)[0]), "has 14 values, expected 15"),
     "too_many_values": (_edit_frame(2, lambda s: s + " 1.0"), "has 16 values, expected 15"),
+    "shifted_value": (_shifted_value, "has 14 values, expected 15"),
     "non_numeric": (
         _edit_frame(1, lambda s: s.replace("90.0", "9O.0", 1)),
         "'9O.0' is not a number",

@@ -56,6 +56,33 @@ def test_joint_trajectories_are_byte_identical_across_runs(retargeted, tmp_path:
         assert a[clip].base_pos.tobytes() == b[clip].base_pos.tobytes()
 
 
+def test_one_task_per_file_gives_the_clips_of_one_task_per_clip(retargeted, tmp_path: Path) -> None:
+    # two files on one worker: one task per file (clip and mirror from one preprocessing);
+    # the fixture's single file: one task per output clip. Same clips, in input order.
+    from gmpctl.retarget.stage import _tasks
+
+    _, art, _ = retargeted
+    copy = tmp_path / "copy_16_36.bvh"
+    copy.write_bytes(SHORT_CLIP.read_bytes())
+    paths = [SHORT_CLIP, copy]
+    assert [t[2] for t in _tasks(paths, RetargetConfig(), tmp_path, workers=1)] == ["both"] * 2
+    assert [t[2] for t in _tasks(paths, RetargetConfig(), tmp_path, workers=2)] == [
+        "original",
+        "mirror",
+    ] * 2
+    both, _ = run_retarget([str(p) for p in paths], RetargetConfig(), ArtifactStore(tmp_path / "s"))
+    assert list(both.manifest.metrics["per_clip"]) == [
+        "cmu_daz_16_36",
+        "cmu_daz_16_36-mirror",
+        "copy_16_36",
+        "copy_16_36-mirror",
+    ]
+    a, b = load_motions(art), load_motions(both)
+    for clip in a:
+        assert a[clip].joint_pos.tobytes() == b[clip].joint_pos.tobytes()
+        assert b[clip.replace("cmu_daz", "copy")].joint_pos.tobytes() == a[clip].joint_pos.tobytes()
+
+
 def test_config_change_changes_id(retargeted, tmp_path: Path) -> None:
     _, art, _ = retargeted
     cfg = RetargetConfig(mirror=False)

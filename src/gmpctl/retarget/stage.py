@@ -243,10 +243,17 @@ def plan_config(
     return resolved
 
 
-def _tasks(paths: list[Path], config: RetargetConfig, out_dir: Path) -> list[Task]:
-    """One task per output clip, largest files first (for load balance)."""
-    kinds = ["original", "mirror"] if config.mirror else ["original"]
+def _tasks(paths: list[Path], config: RetargetConfig, out_dir: Path, workers: int) -> list[Task]:
+    """Largest files first (for load balance): one task per file (clip and mirror, read
+    and preprocessed once) when there are at least two files per worker, else one per
+    output clip, so that a few files still keep every worker busy."""
     ordered = sorted(paths, key=lambda p: -p.stat().st_size)
+    if not config.mirror:
+        kinds = ["original"]
+    elif len(paths) >= 2 * max(workers, 1):
+        kinds = ["both"]
+    else:
+        kinds = ["original", "mirror"]
     return [(str(p), config, kind, str(out_dir)) for p in ordered for kind in kinds]
 
 
@@ -262,7 +269,7 @@ def run_parallel(
     Results come back in input order. The robot model is loaded before the pool forks,
     so workers start at once.
     """
-    tasks = _tasks(paths, config, out_dir)
+    tasks = _tasks(paths, config, out_dir, workers)
     _robot(config)
     done: dict[tuple[str, str], list[ClipResult]] = {}
     if workers <= 1 or len(tasks) == 1:
@@ -284,7 +291,7 @@ def run_parallel(
                 for res in done[(task[0], task[2])]:
                     if on_clip:
                         on_clip(res)
-    kinds = ["original", "mirror"] if config.mirror else ["original"]
+    kinds = list(dict.fromkeys(task[2] for task in tasks))  # "both" yields clip, mirror
     return [res for p in paths for kind in kinds for res in done[(str(p), kind)]]
 
 
