@@ -349,9 +349,7 @@ def _motion(
     return motion
 
 
-def _motion_fast(
-    lines: list[str], first: int, n_frames: int, n_channels: int
-) -> FloatArray | None:
+def _motion_fast(lines: list[str], first: int, n_frames: int, n_channels: int) -> FloatArray | None:
     """The (T, C) motion array if the block holds exactly ``n_frames`` non-empty lines of
     ``n_channels`` finite numbers each, else None."""
     body = [line for line in lines[first:] if line.strip()]
