@@ -96,11 +96,15 @@ class _System:
             self.g[:, cs] += (jt @ res.r[:, :, None])[..., 0]
 
     def add_pair(self, res: PairResidual) -> None:
-        """Rows on frames t and t + 1: diagonal blocks and gradient via
-        :func:`pair_as_frames` (one batched product with the frame rows), then H(t, t+1)."""
+        """Rows on frames t and t + 1: H(t, t), H(t+1, t+1), H(t, t+1) and the gradient."""
         assert res.jac0 is not None and res.jac1 is not None
-        self.add_frames(pair_as_frames(res, self.hd.shape[0]))
-        self.h1 += np.swapaxes(res.jac0, 1, 2) @ res.jac1
+        a, b, r = res.jac0, res.jac1, res.r[:, :, None]
+        at, bt = np.swapaxes(a, 1, 2), np.swapaxes(b, 1, 2)
+        self.hd[:-1] += at @ a
+        self.hd[1:] += bt @ b
+        self.h1 += at @ b
+        self.g[:-1] += (at @ r)[..., 0]
+        self.g[1:] += (bt @ r)[..., 0]
 
     def add_diagonal(self, res: DiagonalResidual) -> None:
         diag = self.hd.reshape(self.hd.shape[0], -1)[:, :: self.n_dof + 1]
@@ -162,19 +166,6 @@ class _System:
 
     def mean_diagonal(self) -> float:
         return float(np.mean(np.diagonal(self.hd, axis1=1, axis2=2)))
-
-
-def pair_as_frames(res: PairResidual, n_frames: int) -> list[FrameResidual]:
-    """A pair residual's rows seen from frame t (as first) and from frame t + 1 (as second):
-    their J^T J and J^T r are its diagonal blocks and gradient."""
-    assert res.jac0 is not None and res.jac1 is not None
-    out = []
-    for jac, rows in ((res.jac0, slice(0, n_frames - 1)), (res.jac1, slice(1, n_frames))):
-        r = np.zeros((n_frames, res.r.shape[1]))
-        j = np.zeros((n_frames, *jac.shape[1:]))
-        r[rows], j[rows] = res.r, jac
-        out.append(FrameResidual(r, j))
-    return out
 
 
 def band_matrix(system: _System, free: BoolArray, damping: float) -> FloatArray:
