@@ -90,8 +90,8 @@ def test_the_clock_baseline_imports_and_walks_at_half_a_metre_a_second(tmp_path:
 #: MELV 2.74, no fall in 32 pushed episodes; README "The chatter"); g1-walk-gated-stance:
 #: the first at the bar's speeds and yaw rate (0.50 / 1.04 m/s, 0.33 rad/s; JFID 1.46, MELV
 #: 2.64), trained under the single-stance term (README "Friction reaches the feet");
-#: g1-walk-scratch-vx06s: the from-scratch run with those settings, at 21.4 M steps, kept
-#: to resume (README "A from-scratch run to 21 M steps").
+#: g1-walk-scratch-vx06s: the from-scratch run with those settings, at the 40 M budget
+#: (README "A from-scratch run to the 40 M budget").
 KEPT = {
     "g1-walk-gated": {"imitation_gate": 0.1, "action_filter": None, "yaw": (-0.3, 0.3)},
     "g1-walk-gated-filter": {"imitation_gate": 0.05, "action_filter": 0.6, "yaw": (-0.5, 0.5)},
@@ -133,4 +133,4 @@ def test_the_shipped_prior_is_the_one_the_kept_runs_commands_name(tmp_path: Path
     commands[0, fps:, 0] = 0.5  # stand 1 s, then 0.5 m/s
     (rec,) = roll_out(store, policy, commands)
     assert not rec.fell
-    assert forward_progress(rec.motion, 2 * fps) / 2.0 > 0.25  # m/s (0.42 measured)
+    assert forward_progress(rec.motion, 2 * fps) / 2.0 > 0.25  # m/s (0.51 in walk_check)
