@@ -244,16 +244,11 @@ def plan_config(
 
 
 def _tasks(paths: list[Path], config: RetargetConfig, out_dir: Path, workers: int) -> list[Task]:
-    """Largest files first (for load balance): one task per file (clip and mirror, read
-    and preprocessed once) when there are at least two files per worker, else one per
-    output clip, so that a few files still keep every worker busy."""
+    """Largest files first: one task per file (clip and mirror from one preprocessing) when
+    there are two files per worker, else one per output clip, to keep every worker busy."""
     ordered = sorted(paths, key=lambda p: -p.stat().st_size)
-    if not config.mirror:
-        kinds = ["original"]
-    elif len(paths) >= 2 * max(workers, 1):
-        kinds = ["both"]
-    else:
-        kinds = ["original", "mirror"]
+    split = ["original", "mirror"] if len(paths) < 2 * max(workers, 1) else ["both"]
+    kinds = split if config.mirror else ["original"]
     return [(str(p), config, kind, str(out_dir)) for p in ordered for kind in kinds]
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from itertools import chain
 from pathlib import Path
 
 import numpy as np
@@ -19,8 +18,8 @@ from gmpctl.retarget.bvh.clip import (
     MAX_FRAMES,
     MAX_JOINTS,
     BvhClip,
-    FloatArray,
 )
+from gmpctl.retarget.bvh.motion_block import read_motion_block
 
 # --------------------------------------------------------------------------- reading
 
@@ -309,100 +308,6 @@ def _motion_header(tokens: _Tokens) -> tuple[int, float]:
     return n_frames, frame_time
 
 
-# --------------------------------------------------------------------------- motion block
-
-
-def _frame_rows(lines: list[str], first: int) -> tuple[list[int], list[list[str]]]:
-    """Non-empty lines from index ``first`` on: their 1-based numbers and their tokens."""
-    numbers: list[int] = []
-    rows: list[list[str]] = []
-    for i in range(first, len(lines)):
-        row = lines[i].split()
-        if row:
-            numbers.append(i + 1)
-            rows.append(row)
-    return numbers, rows
-
-
-def _first_bad_token(rows: list[list[str]]) -> tuple[int, str]:
-    """Row index and token of the first value that is not a number (slow path)."""
-    for r, row in enumerate(rows):
-        for token in row:
-            try:
-                float(token)
-            except ValueError:
-                return r, token
-    return 0, ""
-
-
-def _motion(
-    lines: list[str], first: int, n_frames: int, n_channels: int, source: str
-) -> FloatArray:
-    """The (T, C) motion array, checking counts, numbers and finiteness per line.
-
-    A well-formed block is read in one pass of numpy's C parser (the block's text as one
-    string); anything else takes the line-by-line path, which names the bad line.
-    """
-    motion = _motion_fast(lines, first, n_frames, n_channels)
-    if motion is None:
-        motion = _motion_checked(lines, first, n_frames, n_channels, source)
-    return motion
-
-
-def _motion_fast(lines: list[str], first: int, n_frames: int, n_channels: int) -> FloatArray | None:
-    """The (T, C) motion array if the block holds exactly ``n_frames`` non-empty lines of
-    ``n_channels`` finite numbers each, else None."""
-    body = [line for line in lines[first:] if line.strip()]
-    if len(body) != n_frames or any(len(line.split()) != n_channels for line in body):
-        return None
-    try:
-        flat = np.fromstring(" ".join(body), dtype=np.float64, sep=" ")
-    except ValueError:  # a token that is not a number
-        return None
-    if flat.size != n_frames * n_channels or not np.isfinite(flat).all():
-        return None
-    motion: FloatArray = flat.reshape(n_frames, n_channels)
-    return motion
-
-
-def _motion_checked(
-    lines: list[str], first: int, n_frames: int, n_channels: int, source: str
-) -> FloatArray:
-    numbers, rows = _frame_rows(lines, first)
-    counts = np.fromiter((len(r) for r in rows), dtype=np.int64, count=len(rows))
-    wrong = np.flatnonzero(counts != n_channels)
-    if wrong.size:
-        r = int(wrong[0])
-        raise InputError(
-            f"{source}: line {numbers[r]}: frame {r + 1} has {counts[r]} values, expected "
-            f"{n_channels} (one per channel declared in the HIERARCHY)"
-        )
-    if len(rows) < n_frames:
-        last = numbers[-1] if numbers else first
-        raise InputError(
-            f"{source}: line {last}: truncated motion block: Frames: declares "
-            f"{n_frames} frames but the file ends after {len(rows)} frame lines"
-        )
-    if len(rows) > n_frames:
-        raise InputError(
-            f"{source}: line {numbers[n_frames]}: more frame lines than the {n_frames} "
-            "declared by Frames:"
-        )
-    try:
-        flat = np.array(list(chain.from_iterable(rows)), dtype=np.float64)
-    except ValueError:
-        r, token = _first_bad_token(rows)
-        raise InputError(
-            f"{source}: line {numbers[r]}: frame {r + 1}: value {token[:40]!r} is not a number"
-        ) from None
-    motion = flat.reshape(n_frames, n_channels)
-    finite = np.isfinite(motion).all(axis=1)
-    if not finite.all():
-        r = int(np.flatnonzero(~finite)[0])
-        raise InputError(f"{source}: line {numbers[r]}: frame {r + 1} has a NaN or infinite value")
-    return motion
-
-
 def parse_bvh(path: str | Path) -> BvhClip:
     """Read a BVH file into a :class:`BvhClip`; any malformation raises InputError."""
     path = Path(path)
@@ -414,7 +319,7 @@ def parse_bvh(path: str | Path) -> BvhClip:
     n_channels = sum(len(c) for c in skel.channels)
     if n_channels == 0:
         raise tokens.error("the HIERARCHY declares no channels, so there is no motion to read")
-    motion = _motion(lines, tokens.consumed_lines, n_frames, n_channels, source)
+    motion = read_motion_block(lines, tokens.consumed_lines, n_frames, n_channels, source)
     return BvhClip(
         source=source,
         joint_names=tuple(skel.names),
