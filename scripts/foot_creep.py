@@ -20,6 +20,7 @@ import json
 import mujoco
 import numpy as np
 
+from gmpctl.core.errors import InputError, run_script
 from gmpctl.core.robot_profile import load_robot_profile
 from gmpctl.locomotion.scene import build_scene
 
@@ -82,7 +83,7 @@ def main() -> None:
     body = key.body or model.body(int(model.site(key.site).bodyid[0])).name
     geoms = foot_geoms(model, body)
     if not geoms:
-        raise SystemExit(f"{profile.name}: {body} has no sphere or box collision geoms")
+        raise InputError(f"{profile.name}: {body} has no sphere or box collision geoms")
     mass = float(model.body_mass.sum())
     rows = {
         f"{cone}, impratio {imp:g}": slide_mm(geoms, mass, args.friction, cone, imp)
@@ -104,4 +105,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main)

@@ -37,32 +37,9 @@ def _first_bad_token(rows: list[list[str]]) -> tuple[int, str]:
 def read_motion_block(
     lines: list[str], first: int, n_frames: int, n_channels: int, source: str
 ) -> FloatArray:
-    """The (T, C) motion array, checking counts, numbers and finiteness per line.
-
-    A well-formed block is read in one pass of numpy's C parser (the block's text as one
-    string); anything else takes the line-by-line path, which names the bad line.
-    """
-    motion = _motion_fast(lines, first, n_frames, n_channels)
-    return _motion_checked(lines, first, n_frames, n_channels, source) if motion is None else motion
-
-
-def _motion_fast(lines: list[str], first: int, n_frames: int, n_channels: int) -> FloatArray | None:
-    """The (T, C) motion array if the block holds exactly ``n_frames`` non-empty lines of
-    ``n_channels`` finite numbers each, else None."""
-    body = [line for line in lines[first:] if line.strip()]
-    if len(body) != n_frames or any(len(line.split()) != n_channels for line in body):
-        return None
-    try:
-        flat = np.fromstring(" ".join(body), dtype=np.float64, sep=" ")
-    except ValueError:  # a token that is not a number
-        return None
-    ok = flat.size == n_frames * n_channels and bool(np.isfinite(flat).all())
-    return flat.reshape(n_frames, n_channels) if ok else None
-
-
-def _motion_checked(
-    lines: list[str], first: int, n_frames: int, n_channels: int, source: str
-) -> FloatArray:
+    """The (T, C) motion array, checking counts, numbers and finiteness per line. The
+    numbers are read by numpy's C parser (the block's lines as one string); if it refuses
+    them, by Python's float, whose error names the line."""
     numbers, rows = _frame_rows(lines, first)
     counts = np.fromiter((len(r) for r in rows), dtype=np.int64, count=len(rows))
     wrong = np.flatnonzero(counts != n_channels)
@@ -84,7 +61,12 @@ def _motion_checked(
             "declared by Frames:"
         )
     try:
-        flat = np.array(list(chain.from_iterable(rows)), dtype=np.float64)
+        flat = np.fromstring(" ".join(lines[i - 1] for i in numbers), dtype=np.float64, sep=" ")
+    except ValueError:
+        flat = np.empty(0)
+    try:
+        if flat.size != n_frames * n_channels:
+            flat = np.array(list(chain.from_iterable(rows)), dtype=np.float64)
     except ValueError:
         r, token = _first_bad_token(rows)
         raise InputError(
