@@ -1,7 +1,7 @@
 """The shipped pretrained bundle: it imports into a fresh store, with the prior and the
 command encoder it was trained with, and its policy rolls out without falling.
 
-The bundle holds the walking run as far as it has got (README, "The walking run", 40.0 M
+The bundle holds the walking run as far as it has got (docs/walking.md, "The walking run", 40.0 M
 steps, the issue's budget): it balances under pushes and moves forward under a forward
 command (0.19 m/s at 0.5 m/s, 1.04 m/s at 1.0 m/s; MELV 2.36) with a shuffle, not yet
 the issue's walk; a later session continues from it
@@ -85,13 +85,13 @@ def test_the_clock_baseline_imports_and_walks_at_half_a_metre_a_second(tmp_path:
 
 #: Bundles kept to continue a run: the policy with its command (its prior, prior:fb075, does
 #: not travel with it), and the settings each was trained with. g1-walk-gated: the first
-#: policy at the naturalness bar (JFID 1.20, MELV 2.59; README "Why GMP-guided policies
+#: policy at the naturalness bar (JFID 1.20, MELV 2.59; docs/walking.md "Why GMP-guided policies
 #: stood at 0.5 m/s"); g1-walk-gated-filter: the most natural tracker so far (JFID 1.15,
-#: MELV 2.74, no fall in 32 pushed episodes; README "The chatter"); g1-walk-gated-stance:
+#: MELV 2.74, no fall in 32 pushed episodes; docs/walking.md "The chatter"); g1-walk-gated-stance:
 #: the first at the bar's speeds and yaw rate (0.50 / 1.04 m/s, 0.33 rad/s; JFID 1.46, MELV
-#: 2.64), trained under the single-stance term (README "Friction reaches the feet");
+#: 2.64), trained under the single-stance term (docs/walking.md "Friction reaches the feet");
 #: g1-walk-scratch-vx06s: the from-scratch run with those settings, at the 40 M budget
-#: (README "A from-scratch run to the 40 M budget").
+#: (docs/walking.md "A from-scratch run to the 40 M budget").
 KEPT = {
     "g1-walk-gated": {"imitation_gate": 0.1, "action_filter": None, "yaw": (-0.3, 0.3)},
     "g1-walk-gated-filter": {"imitation_gate": 0.05, "action_filter": 0.6, "yaw": (-0.5, 0.5)},
