@@ -83,3 +83,45 @@ def test_the_posterior_term_pulls_the_encoder_to_the_datas_latents(
             run_dir=tmp_path,
             resume=False,
         )
+
+
+def test_drop_leaves_out_the_pairs_outside_the_command_ranges_and_clip_relabels_them(
+    prior_and_motions: tuple[Prior, list],
+) -> None:
+    from gmpctl.command.posterior import POSTERIOR_RANGE_MARGIN
+    from gmpctl.core.features import stride_velocity
+
+    prior, motions = prior_and_motions
+    # a forward range the clips' walks leave, so that some pairs lie outside it
+    narrow = CommandConfig.from_profile("unitree_g1", vx=(0.0, 0.5))
+    clipped = posterior_targets(prior, motions, narrow, "clip")
+    dropped = posterior_targets(prior, motions, narrow, "drop")
+    low, high = narrow.low.numpy(), narrow.high.numpy()
+    keep = []
+    for m in motions:
+        vel = stride_velocity(motion_to_features(m), FeatureLayout.of(m), 0.5)[:-1]
+        keep.append(
+            ((vel >= low - POSTERIOR_RANGE_MARGIN) & (vel <= high + POSTERIOR_RANGE_MARGIN)).all(1)
+        )
+    keep_all = np.concatenate(keep)
+    assert 0 < keep_all.sum() < len(keep_all)  # the case is not vacuous
+    assert len(clipped) == len(keep_all)
+    assert len(dropped) == int(keep_all.sum())
+    # the kept pairs are the clipped ones at the kept places, labels within the ranges
+    torch.testing.assert_close(dropped.current, clipped.current[torch.from_numpy(keep_all)])
+    torch.testing.assert_close(dropped.mu, clipped.mu[torch.from_numpy(keep_all)])
+    assert (dropped.command >= narrow.low).all() and (dropped.command <= narrow.high).all()
+    # what clip does to a fast pair: it becomes a target of the range's top speed
+    fast = ~keep_all & (clipped.command[:, 0].numpy() == 0.5)
+    assert fast.any()
+
+
+def test_the_out_of_range_setting_keeps_earlier_ids_at_its_default() -> None:
+    from gmpctl.command.stage import recorded_config
+
+    base = FitCommandConfig(commands=COMMANDS)
+    assert "posterior_range" not in recorded_config(base, 0)["backprop"]
+    drop = FitCommandConfig(commands=COMMANDS, backprop=BackpropConfig(posterior_range="drop"))
+    assert recorded_config(drop, 0)["backprop"]["posterior_range"] == "drop"
+    with pytest.raises(ValueError):
+        BackpropConfig(posterior_range="keep")  # type: ignore[arg-type]

@@ -22,7 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from gmpctl.command.encoder import CommandEncoder
 from gmpctl.command.env import LatentEnv
-from gmpctl.command.posterior import PosteriorTargets
+from gmpctl.command.posterior import PosteriorRange, PosteriorTargets
 from gmpctl.core.checkpoint import load_checkpoint
 
 CHECKPOINT = "checkpoint.pt"
@@ -55,6 +55,13 @@ class BackpropConfig(BaseModel):
         "real motion at that speed moves (0: off).",
     )
     posterior_batch: int = Field(default=256, ge=1, description="Real pairs per step.")
+    posterior_range: PosteriorRange = Field(
+        default="clip",
+        description="Real pairs whose stride-level velocity lies outside the command ranges: "
+        "'clip' labels them with the nearest command (a 2.4 m/s run becomes a 1.5 m/s "
+        "command), 'drop' leaves out those more than POSTERIOR_RANGE_MARGIN outside and clips "
+        "the rest (gmpctl.command.posterior).",
+    )
 
 
 def _loss(env: LatentEnv, z: torch.Tensor) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:

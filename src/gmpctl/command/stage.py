@@ -113,7 +113,7 @@ def preset_config(preset: str, method: Method, profile: str, **overrides: Any) -
 #: Settings added after command artifacts were first recorded: left out of the recorded
 #: (hashed) config while at these defaults, so earlier artifacts keep their ids.
 _LATER_SETTINGS: dict[str, dict[str, Any]] = {
-    "backprop": {"posterior_weight": 0.0, "posterior_batch": 256},
+    "backprop": {"posterior_weight": 0.0, "posterior_batch": 256, "posterior_range": "clip"},
     "tracking": {"naturalness_rollouts": 32},
 }
 
@@ -248,7 +248,9 @@ def _train(
     if config.backprop.posterior_weight > 0:
         from gmpctl.command.posterior import posterior_targets
 
-        targets = posterior_targets(prior, motions, config.commands)
+        targets = posterior_targets(
+            prior, motions, config.commands, config.backprop.posterior_range
+        )
     return train_backprop(
         env,
         config.backprop,
