@@ -88,7 +88,7 @@ def test_the_posterior_term_pulls_the_encoder_to_the_datas_latents(
 def test_drop_leaves_out_the_pairs_outside_the_command_ranges_and_clip_relabels_them(
     prior_and_motions: tuple[Prior, list],
 ) -> None:
-    from gmpctl.command.posterior import POSTERIOR_RANGE_MARGIN
+    from gmpctl.command.posterior import COMMAND_HALF_WINDOW_S, POSTERIOR_RANGE_MARGIN
     from gmpctl.core.features import stride_velocity
 
     prior, motions = prior_and_motions
@@ -99,7 +99,8 @@ def test_drop_leaves_out_the_pairs_outside_the_command_ranges_and_clip_relabels_
     low, high = narrow.low.numpy(), narrow.high.numpy()
     keep = []
     for m in motions:
-        vel = stride_velocity(motion_to_features(m), FeatureLayout.of(m), 0.5)[:-1]
+        feats = motion_to_features(m)
+        vel = stride_velocity(feats, FeatureLayout.of(m), COMMAND_HALF_WINDOW_S)[:-1]
         keep.append(
             ((vel >= low - POSTERIOR_RANGE_MARGIN) & (vel <= high + POSTERIOR_RANGE_MARGIN)).all(1)
         )
