@@ -546,9 +546,17 @@ def test_imitation_gate_scales_the_imitation_terms_by_the_tracking_error(
 ) -> None:
     store, command = command_store
 
-    def terms(gate: float | None, yaw: float | None = None) -> dict[str, torch.Tensor]:
+    def terms(
+        gate: float | None, yaw: float | None = None, gait: bool = True
+    ) -> dict[str, torch.Tensor]:
         ref = reference_from_artifact(store, command, 2)
-        env = make(scene, reference=ref, imitation_gate=gate, imitation_gate_yaw=yaw)
+        env = make(
+            scene,
+            reference=ref,
+            imitation_gate=gate,
+            imitation_gate_yaw=yaw,
+            imitation_gate_gait=gait,
+        )
         qpos, qvel = standing(env)
         qvel[:, env.bv] = 0.2  # forward at 0.2 m/s (upright, heading 0)
         place(env, qpos, qvel)
@@ -570,6 +578,14 @@ def test_imitation_gate_scales_the_imitation_terms_by_the_tracking_error(
         torch.testing.assert_close(with_yaw[key], plain[key] * expected_yaw, rtol=1e-3, atol=1e-6)
     for key in ("lin_vel_tracking", "ang_vel_tracking", "dof_deviation", "torques"):
         torch.testing.assert_close(gated[key], plain[key])
+    # imitation_gate_gait = false: the guidance terms are gated, the gait terms paid in full
+    ungated = terms(0.1, gait=False)
+    for key in ("joint_pos", "keypoint_pos"):
+        torch.testing.assert_close(ungated[key], gated[key])
+    for key in ("gait_contact", "gait_foot_height"):
+        torch.testing.assert_close(ungated[key], plain[key])
+    with pytest.raises(ValueError, match="imitation_gate_gait = false needs imitation_gate"):
+        TaskConfig(imitation_gate_gait=False)
 
 
 def test_imitation_gate_is_ramped_in_over_its_steps(

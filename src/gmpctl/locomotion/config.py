@@ -114,6 +114,15 @@ class TaskConfig(_Model):
         "imitation, and nothing pays for staying up (a run from scratch learnt to stay up "
         "4x slower). 0: the full gate from the start.",
     )
+    imitation_gate_gait: bool = Field(
+        default=True,
+        description="With imitation_gate: the gait terms (gait contact_match and "
+        "foot_height) are gated with the guidance terms. Off: only joint_pos and "
+        "keypoint_pos are gated and the gait terms are paid in full, the way the known-good "
+        "G1 setups pay their phase reward whatever the velocity error (gated, a larger gait "
+        "weight from scratch earned the same share of the gait terms at every iteration: "
+        "docs/walking.md).",
+    )
     r_dof: bool = Field(default=True, description="The joint-angle guidance term (ablation).")
     r_keypos: bool = Field(default=True, description="The keypoint guidance term (ablation).")
     anchor: Anchor = Field(
@@ -244,6 +253,10 @@ class TaskConfig(_Model):
             )
         if self.imitation_gate_tau is not None and self.imitation_gate is None:
             raise ValueError("imitation_gate_tau needs imitation_gate (the gate it averages for)")
+        if not self.imitation_gate_gait and self.imitation_gate is None:
+            raise ValueError(
+                "imitation_gate_gait = false needs imitation_gate (the gate it exempts from)"
+            )
         return self
 
 
@@ -261,6 +274,7 @@ LATER_SETTINGS: dict[str, dict[str, Any]] = {
         "imitation_gate_yaw": None,
         "imitation_gate_tau": None,
         "imitation_gate_ramp_steps": 0.0,
+        "imitation_gate_gait": True,
         "stand_reference": False,
     },
 }

@@ -37,6 +37,8 @@ PENALTIES = (
 
 #: The imitation terms the task's ``imitation_gate`` scales by the tracking kernel.
 IMITATION = ("joint_pos", "keypoint_pos", "gait_contact", "gait_foot_height")
+#: The gait terms among them, left out of the gate by ``imitation_gate_gait = false``.
+GAIT_TERMS = ("gait_contact", "gait_foot_height")
 
 
 def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
@@ -74,7 +76,12 @@ def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
         share = gate_share(env)
         if share < 1.0:
             gate = 1.0 - share + share * gate
-        for key in IMITATION:
+        gated = (
+            IMITATION
+            if env.config.imitation_gate_gait
+            else tuple(k for k in IMITATION if k not in GAIT_TERMS)
+        )
+        for key in gated:
             if key in terms:
                 terms[key] = terms[key] * gate
     return terms
