@@ -126,3 +126,35 @@ def test_the_out_of_range_setting_keeps_earlier_ids_at_its_default() -> None:
     assert recorded_config(drop, 0)["backprop"]["posterior_range"] == "drop"
     with pytest.raises(ValueError):
         BackpropConfig(posterior_range="keep")  # type: ignore[arg-type]
+
+
+def test_vx_balance_gives_every_forward_speed_bin_the_same_share(
+    prior_and_motions: tuple[Prior, list],
+) -> None:
+    from gmpctl.command.posterior import POSTERIOR_BALANCE_BIN
+
+    prior, motions = prior_and_motions
+    targets = posterior_targets(prior, motions, COMMANDS)
+    weights = targets.vx_balance_weights()
+    assert weights.shape == (len(targets),) and (weights > 0).all()
+    bins = torch.floor(targets.command[:, 0] / POSTERIOR_BALANCE_BIN + 1e-6).long()
+    totals = torch.stack([weights[bins == b].sum() for b in bins.unique()])
+    assert len(totals) >= 5  # the clips walk at several speeds: the case is not vacuous
+    torch.testing.assert_close(totals, torch.ones_like(totals))  # each bin the same share
+    counts = torch.stack([(bins == b).sum() for b in bins.unique()])
+    assert counts.max() > 2 * counts.min()  # and uniform drawing would not give it
+
+    # the training step's draw: balanced, the rare bins come as often as the common ones
+    def shares(balance: str) -> torch.Tensor:
+        pick = targets.draw(20000, balance, torch.Generator().manual_seed(0))  # type: ignore[arg-type]
+        return torch.stack([(bins[pick] == b).float().mean() for b in bins.unique()])
+
+    balanced, uniform = shares("vx"), shares("none")
+    assert float(balanced.max() - balanced.min()) < 0.05
+    assert float(uniform.max() - uniform.min()) > 0.1
+    base = FitCommandConfig(commands=COMMANDS)
+    from gmpctl.command.stage import recorded_config
+
+    assert "posterior_balance" not in recorded_config(base, 0)["backprop"]
+    bal = FitCommandConfig(commands=COMMANDS, backprop=BackpropConfig(posterior_balance="vx"))
+    assert recorded_config(bal, 0)["backprop"]["posterior_balance"] == "vx"

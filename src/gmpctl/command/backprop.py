@@ -22,7 +22,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from gmpctl.command.encoder import CommandEncoder
 from gmpctl.command.env import LatentEnv
-from gmpctl.command.posterior import PosteriorRange, PosteriorTargets
+from gmpctl.command.posterior import PosteriorBalance, PosteriorRange, PosteriorTargets
 from gmpctl.core.checkpoint import load_checkpoint
 
 CHECKPOINT = "checkpoint.pt"
@@ -61,6 +61,13 @@ class BackpropConfig(BaseModel):
         "'clip' labels them with the nearest command (a 2.4 m/s run becomes a 1.5 m/s "
         "command), 'drop' leaves out those more than POSTERIOR_RANGE_MARGIN outside and clips "
         "the rest (gmpctl.command.posterior).",
+    )
+    posterior_balance: PosteriorBalance = Field(
+        default="none",
+        description="How the posterior term draws its real pairs: 'none' uniformly over "
+        "the pairs (the data's own mix of speeds: on all the data 3% of the pairs lie near "
+        "1.5 m/s), 'vx' evenly over forward-command bins of POSTERIOR_BALANCE_BIN m/s, each "
+        "bin's pairs uniformly (gmpctl.command.posterior).",
     )
 
 
@@ -191,7 +198,7 @@ def _posterior_loss(
 ) -> torch.Tensor:
     """The weighted posterior term on a random batch of real pairs (``sums["posterior"]``
     gathers its unweighted mean once per frame of the step, as the rollout terms do)."""
-    pick = torch.randint(0, len(targets), (config.posterior_batch,), generator=gen)
+    pick = targets.draw(config.posterior_batch, config.posterior_balance, gen)
     device = next(encoder.parameters()).device
     z = encoder(targets.command[pick].to(device), targets.current[pick].to(device))
     gap = ((z - targets.mu[pick].to(device)) ** 2).mean()

@@ -17,6 +17,11 @@ are relabelled so, among them the runs at 1.9-2.5 m/s, which outnumber the walks
 than 0.4 rad/s as targets of +-0.3. ``"drop"`` leaves out the pairs more than
 :data:`POSTERIOR_RANGE_MARGIN` outside a range and clips the rest (a standing frame's
 -0.03 m/s stays, as 0).
+
+The data's own mix of speeds is uneven (on all the data 3% of the pairs walk near 1.5 m/s,
+most stand or walk at 0.6-1.2). ``backprop.posterior_balance = "vx"`` draws the pairs
+evenly over forward-command bins of :data:`POSTERIOR_BALANCE_BIN` m/s instead, so every
+commanded speed is pulled towards its own real motion as hard as the common ones.
 """
 
 from __future__ import annotations
@@ -40,6 +45,12 @@ COMMAND_HALF_WINDOW_S = 0.5
 #: How pairs outside the command ranges are treated (module docstring).
 PosteriorRange = Literal["clip", "drop"]
 
+#: How the posterior term draws its pairs: uniformly, or evenly over forward-speed bins.
+PosteriorBalance = Literal["none", "vx"]
+
+#: Width (m/s) of the forward-command bins of ``posterior_balance = "vx"``.
+POSTERIOR_BALANCE_BIN = 0.1
+
 #: How far (m/s or rad/s, per component) outside a command range a pair's stride-level
 #: velocity may lie and still be kept, clipped, under ``"drop"``: a standing clip's stride
 #: velocity wanders by a few cm/s either side of 0.
@@ -57,6 +68,19 @@ class PosteriorTargets:
 
     def __len__(self) -> int:
         return int(self.current.shape[0])
+
+    def vx_balance_weights(self) -> torch.Tensor:
+        """``(N,)`` sampling weights that give every forward-command bin of
+        :data:`POSTERIOR_BALANCE_BIN` m/s the same total (each bin's pairs alike)."""
+        bins = torch.floor(self.command[:, 0] / POSTERIOR_BALANCE_BIN + 1e-6).long()
+        _, index, counts = torch.unique(bins, return_inverse=True, return_counts=True)
+        return 1.0 / counts[index].double()
+
+    def draw(self, n: int, balance: PosteriorBalance, gen: torch.Generator) -> torch.Tensor:
+        """``(n,)`` indices of the pairs of one step of the posterior term."""
+        if balance == "vx":
+            return torch.multinomial(self.vx_balance_weights(), n, replacement=True, generator=gen)
+        return torch.randint(0, len(self), (n,), generator=gen)
 
 
 @torch.no_grad()

@@ -113,7 +113,12 @@ def preset_config(preset: str, method: Method, profile: str, **overrides: Any) -
 #: Settings added after command artifacts were first recorded: left out of the recorded
 #: (hashed) config while at these defaults, so earlier artifacts keep their ids.
 _LATER_SETTINGS: dict[str, dict[str, Any]] = {
-    "backprop": {"posterior_weight": 0.0, "posterior_batch": 256, "posterior_range": "clip"},
+    "backprop": {
+        "posterior_weight": 0.0,
+        "posterior_batch": 256,
+        "posterior_range": "clip",
+        "posterior_balance": "none",
+    },
     "tracking": {"naturalness_rollouts": 32},
 }
 
