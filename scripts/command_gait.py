@@ -53,8 +53,10 @@ def _gait(layout, frames: torch.Tensor, sole: torch.Tensor, fps: float) -> dict:
     return out
 
 
-def command_gait(store: ArtifactStore, ref: str, speeds: list[float], seconds: float) -> dict:
-    """The figures of every start and speed (see the module docstring)."""
+def reference_rollouts(store: ArtifactStore, ref: str, speeds: list[float], seconds: float):  # type: ignore[no-untyped-def]
+    """The free-running reference of command ``ref`` under each held forward command:
+    ``(env, {start: (n, T, D) raw frames after the settling time})`` for the starts
+    ``robot_standing`` and ``data_mean`` (see the module docstring)."""
     from gmpctl.core.robot_profile import load_robot_profile
     from gmpctl.locomotion.config import Randomization, TaskConfig
     from gmpctl.locomotion.env import LocomotionEnv
@@ -69,7 +71,7 @@ def command_gait(store: ArtifactStore, ref: str, speeds: list[float], seconds: f
     fps = float(reference.layout.fps)
     cmd = torch.zeros(n, 3)
     cmd[:, 0] = torch.tensor(speeds)
-    out: dict = {"command": art.ref, "seconds": seconds, "starts": {}}
+    rollouts = {}
     standing = env.features()
     for label, state in (("robot_standing", standing), ("data_mean", None)):
         if state is None:
@@ -81,9 +83,18 @@ def command_gait(store: ArtifactStore, ref: str, speeds: list[float], seconds: f
             for _ in range(round(seconds * fps)):
                 reference.advance(cmd)
                 frames.append(reference.raw().clone())
-        shown = torch.stack(frames[round(SETTLE_S * fps) :], dim=1)  # (n, T, D)
+        rollouts[label] = torch.stack(frames[round(SETTLE_S * fps) :], dim=1)  # (n, T, D)
+    return env, art, rollouts
+
+
+def command_gait(store: ArtifactStore, ref: str, speeds: list[float], seconds: float) -> dict:
+    """The figures of every start and speed (see the module docstring)."""
+    env, art, rollouts = reference_rollouts(store, ref, speeds, seconds)
+    layout, fps = env.reference.layout, float(env.reference.layout.fps)
+    out: dict = {"command": art.ref, "seconds": seconds, "starts": {}}
+    for label, shown in rollouts.items():
         out["starts"][label] = {
-            f"{v:g}": _gait(reference.layout, shown[i], env.sole, fps) for i, v in enumerate(speeds)
+            f"{v:g}": _gait(layout, shown[i], env.sole, fps) for i, v in enumerate(speeds)
         }
     return out
 

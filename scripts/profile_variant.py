@@ -4,7 +4,9 @@ experiment run with ``GMPCTL_PROFILES=DIR`` (the shipped profiles stay as they a
 Usage: ``python scripts/profile_variant.py --out DIR --robot unitree_g1
 --set 'rewards.gait.contact_match.weight=3.0' [--set ...]``. Each ``--set`` names a
 table path and a key of an inline table or a plain key; the line that defines it is
-rewritten and the result is validated by loading the profile.
+rewritten (a plain key the table does not hold yet, a setting at its default such as
+``feet.left.toe="left_toe"``, is added to it) and the result is validated by loading the
+profile.
 """
 
 from __future__ import annotations
@@ -34,10 +36,14 @@ def _set(text: str, dotted: str, value: str) -> str:
                 return text[: match.start(2)] + value + tail + text[match.end(2) :]
         head = re.search(rf"(?m)^\[{re.escape('.'.join(table))}\]$", text)
         if head:
+            nxt = re.compile(r"(?m)^\[").search(text, head.end())
+            end = nxt.start() if nxt else len(text)
             pattern = re.compile(rf"(?m)^({re.escape(key)} = )(.*)$")
-            match = pattern.search(text, head.end())
+            match = pattern.search(text, head.end(), end)
             if match:
                 return text[: match.start(2)] + value + text[match.end(2) :]
+            # a setting the table does not hold yet (one at its default): added to it
+            return text[: head.end()] + f"\n{key} = {value}" + text[head.end() :]
     raise SystemExit(f"--set {dotted}: no such entry in the profile")
 
 

@@ -371,3 +371,17 @@ def test_validation_errors_are_one_line_input_errors(
     message = str(err.value)
     assert expected in message and "unitree_g1.toml" in message
     assert "\n" not in message
+
+
+def test_a_feet_toe_is_a_later_setting_and_must_name_a_keypoint() -> None:
+    profile = load_robot_profile("unitree_g1")
+    assert profile.feet.left.toe is None  # the shipped profile keeps its hash
+    assert "toe" not in profile.canonical_dict()["feet"]["left"]
+    data = profile.model_dump(mode="json")
+    data["feet"]["left"]["toe"], data["feet"]["right"]["toe"] = "left_toe", "right_toe"
+    with_toes = RobotProfile.model_validate(data)
+    assert with_toes.canonical_dict()["feet"]["left"]["toe"] == "left_toe"
+    assert with_toes.task_dict() != profile.task_dict()  # a run with toes is another run
+    data["feet"]["right"]["toe"] = "right_heel"
+    with pytest.raises(ValueError, match=r"feet\.right\.toe: 'right_heel' is not a keypoint"):
+        RobotProfile.model_validate(data)

@@ -44,6 +44,32 @@ def test_reference_gait_reads_contacts_and_heights_off_the_keypoints() -> None:
     assert contact.tolist() == [[True, False]]
 
 
+def test_reference_gait_counts_a_foot_on_its_toe_as_in_contact_with_toes() -> None:
+    layout = FeatureLayout(
+        joint_names=("j0",),
+        keypoint_names=("pelvis", "left_foot", "right_foot", "left_toe", "right_toe"),
+        foot_names=("left_foot", "right_foot"),
+        fps=50.0,
+    )
+    raw = torch.zeros(1, layout.dim)
+    s = layout.slices
+    raw[0, s["height"]] = 0.75
+    p = raw[0, s["p_key"]].view(5, 3)
+    # heel-off: both ankles 6 cm above their flat-foot height, still; the left toe on the
+    # floor and still, the right toe 4 cm up (the foot has left the floor)
+    p[1, 2] = p[2, 2] = 0.035 + 0.06 - 0.75
+    p[3, 2], p[4, 2] = 0.002 - 0.75, 0.04 - 0.75
+    raw[0, s["v_key"]].view(5, 3)[:, 0] = -raw[0, s["v_base"]][0]  # everything still
+    ankle_only, height = gait.reference_gait(layout, raw, (1, 2), SOLE)
+    assert ankle_only.tolist() == [[False, False]]
+    with_toes, height_toes = gait.reference_gait(layout, raw, (1, 2), SOLE, (3, 4))
+    assert with_toes.tolist() == [[True, False]]
+    torch.testing.assert_close(height_toes, height)  # the height target stays the foot's
+    # a toe on the floor that moves fast (the foot sliding) is not a contact
+    raw[0, s["v_key"]].view(5, 3)[3, 0] = 2.0
+    assert gait.reference_gait(layout, raw, (1, 2), SOLE, (3, 4))[0].tolist() == [[False, False]]
+
+
 def test_clock_gait_alternates_with_a_sine_swing() -> None:
     t = torch.tensor([0.0, 0.44, 0.6, 0.6])
     moving = torch.tensor([True, True, True, False])

@@ -155,6 +155,7 @@ class LocomotionEnv(VecEnv):
             idx.keypoint_names.index(feet[1].keypoint),
         )
         self.sole = torch.tensor([f.sole_height for f in feet])
+        self.toe_key = gait.toe_keys(idx.keypoint_names, profile.feet)
 
     def _init_buffers(self, num_envs: int) -> None:
         """The per-environment state buffers, zeroed."""
@@ -272,7 +273,7 @@ class LocomotionEnv(VecEnv):
         if self.gait_source == "reference":
             assert self.reference is not None and raw_reference is not None
             return gait.reference_gait(
-                self.reference.layout, raw_reference, self.foot_key, self.sole
+                self.reference.layout, raw_reference, self.foot_key, self.sole, self.toe_key
             )
         t = (self.episode_length_buf + 1 + ahead).float() * self.dt
         return gait.clock_gait(t, self._moving())

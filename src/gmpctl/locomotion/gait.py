@@ -17,10 +17,12 @@ above the floor).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import torch
 
 from gmpctl.core.features import CONTACT_SPEED, FeatureLayout
+from gmpctl.core.robot_profile.sections import Feet
 
 #: A reference foot touches when its sole is this close to the floor (m) and it moves
 #: slower than :data:`~gmpctl.core.features.CONTACT_SPEED` horizontally. On the G1's
@@ -37,18 +39,50 @@ CLOCK_SWING_HEIGHT = 0.08
 
 
 def reference_gait(
-    layout: FeatureLayout, raw: torch.Tensor, feet: tuple[int, int], sole: torch.Tensor
+    layout: FeatureLayout,
+    raw: torch.Tensor,
+    feet: tuple[int, int],
+    sole: torch.Tensor,
+    toes: tuple[int, int] | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Contacts and sole heights of raw reference frames ``(B, D)``; ``feet`` are the foot
-    keypoints' indices in the layout, ``sole (2,)`` their keypoint-to-sole heights."""
+    keypoints' indices in the layout, ``sole (2,)`` their keypoint-to-sole heights.
+
+    ``toes`` (profile ``feet.*.toe``, keypoints at sole level): a foot is also in contact
+    while its toe is on the floor and slow, as the robot's contacts count any part of the
+    sole. Without them a heel-off is a swing: on the G1's reference at 1.0 m/s each foot
+    is then in contact 47% of the frames, with no double support and 7% of the frames in
+    flight, where with them it is 60%, with 20% double support and no flight
+    (``scripts/gait_reward_landscape.py``)."""
+    contact, height = _on_floor(layout, raw, feet)
+    height = height - sole
+    contact = (height < REF_CONTACT_HEIGHT) & contact
+    if toes is not None:
+        toe_down, toe_height = _on_floor(layout, raw, toes)
+        contact = contact | ((toe_height < REF_CONTACT_HEIGHT) & toe_down)
+    return contact, height.clamp(min=0.0)
+
+
+def toe_keys(names: Sequence[str], feet: Feet) -> tuple[int, int] | None:
+    """The indices in ``names`` of the profile's toe keypoints (``feet.*.toe``), or None
+    where the profile names none: the ``toes`` of :func:`reference_gait`."""
+    left, right = feet.left.toe, feet.right.toe
+    if left is None or right is None:
+        return None
+    return names.index(left), names.index(right)
+
+
+def _on_floor(
+    layout: FeatureLayout, raw: torch.Tensor, keys: tuple[int, int]
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Of keypoints ``keys`` in raw frames ``(B, D)``: whether they move slower than
+    :data:`CONTACT_SPEED` horizontally ``(B, 2)``, and their height above the floor."""
     s = layout.slices
     n, k = raw.shape[0], len(layout.keypoint_names)
-    p_key = raw[:, s["p_key"]].view(n, k, 3)[:, list(feet)]
-    v_key = raw[:, s["v_key"]].view(n, k, 3)[:, list(feet)]
-    height = raw[:, s["height"]] + p_key[..., 2] - sole
+    p_key = raw[:, s["p_key"]].view(n, k, 3)[:, list(keys)]
+    v_key = raw[:, s["v_key"]].view(n, k, 3)[:, list(keys)]
     speed = (v_key[..., :2] + raw[:, None, s["v_base"]][..., :2]).norm(dim=-1)
-    contact = (height < REF_CONTACT_HEIGHT) & (speed < CONTACT_SPEED)
-    return contact, height.clamp(min=0.0)
+    return speed < CONTACT_SPEED, raw[:, s["height"]] + p_key[..., 2]
 
 
 def clock_phase(time_s: torch.Tensor, period: float = CLOCK_PERIOD) -> torch.Tensor:

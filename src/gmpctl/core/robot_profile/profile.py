@@ -76,6 +76,8 @@ class RobotProfile(_Strict):
             foot: Foot = getattr(self.feet, side)
             if foot.keypoint not in kp_names:
                 raise ValueError(f"feet.{side}.keypoint: '{foot.keypoint}' is not a keypoint")
+            if foot.toe is not None and foot.toe not in kp_names:
+                raise ValueError(f"feet.{side}.toe: '{foot.toe}' is not a keypoint")
             contact: FootContact = getattr(self.retarget.foot_contact, side)
             if contact.robot not in kp_names:
                 raise ValueError(
@@ -197,6 +199,8 @@ LATER_SETTINGS: dict[str, dict[str, Any]] = {
         "feet_slip": {"weight": 0.0, "sigma": None},
         "single_stance": {"weight": 0.0, "sigma": None},
     },
+    "feet.left": {"toe": None},
+    "feet.right": {"toe": None},
 }
 
 #: Sections only the locomotion task reads (out of the retarget stage's profile hash).

@@ -170,6 +170,13 @@ class Foot(_Strict):
         description="Distance in m from the keypoint down to the sole when the foot is flat: "
         "the foot is on the floor when keypoint z - sole_height ~ 0.",
     )
+    toe: str | None = Field(
+        default=None,
+        description="Keypoint at the front of the sole, at sole level. With it, a GMP "
+        "reference's foot is also in contact while its toe is on the floor (heel-off, "
+        "toe-off), as the robot's own contacts count any part of the sole "
+        "(gmpctl.locomotion.gait.reference_gait). None: the foot keypoint alone decides.",
+    )
 
 
 class Feet(_Strict):
