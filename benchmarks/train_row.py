@@ -139,4 +139,6 @@ def _config_guidance(path: str | None) -> str | None:
 
 
 if __name__ == "__main__":
-    main()
+    from gmpctl.core.errors import run_script
+
+    run_script(main)
