@@ -99,24 +99,18 @@ def command_gait(store: ArtifactStore, ref: str, speeds: list[float], seconds: f
     return out
 
 
-def speed_cli(doc: str, run, speeds: str, seconds: float) -> None:  # type: ignore[no-untyped-def]
-    """Parse ``REF [--store] [--speeds] [--seconds]`` and print ``run(store, ref, speeds,
-    seconds)`` as JSON (this script's and ``gait_reward_landscape.py``'s command line)."""
-    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("ref")
     parser.add_argument("--store", type=Path, default=Path("artifacts"))
-    parser.add_argument("--speeds", default=speeds)
-    parser.add_argument("--seconds", type=float, default=seconds)
+    parser.add_argument("--speeds", default="0.3,0.5,0.75,1.0,1.5")
+    parser.add_argument("--seconds", type=float, default=10.0)
     args = parser.parse_args()
     try:
-        values = [float(s) for s in args.speeds.split(",")]
+        speeds = [float(s) for s in args.speeds.split(",")]
     except ValueError:
         parser.error(f"--speeds {args.speeds!r}: expected comma-separated numbers in m/s")
-    print(json.dumps(run(ArtifactStore(args.store), args.ref, values, args.seconds)))
-
-
-def main() -> None:
-    speed_cli(__doc__, command_gait, "0.3,0.5,0.75,1.0,1.5", 10.0)
+    print(json.dumps(command_gait(ArtifactStore(args.store), args.ref, speeds, args.seconds)))
 
 
 if __name__ == "__main__":

@@ -29,6 +29,8 @@ reward per second (``weight * value``); both come from the robot profile (the
 
 from __future__ import annotations
 
+import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -38,7 +40,7 @@ from gmpctl.core.store import ArtifactStore
 from gmpctl.locomotion import gait
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from command_gait import reference_rollouts, speed_cli
+from command_gait import reference_rollouts
 
 #: Lags (s) up to which stepping out of phase is averaged (a G1 stride lasts 1.0-1.2 s).
 MAX_LAG_S = 1.2
@@ -95,7 +97,17 @@ def landscape(store: ArtifactStore, ref: str, speeds: list[float], seconds: floa
 
 
 def main() -> None:
-    speed_cli(__doc__, landscape, "0.5,1.0", 12.0)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("ref")
+    parser.add_argument("--store", type=Path, default=Path("artifacts"))
+    parser.add_argument("--speeds", default="0.5,1.0")
+    parser.add_argument("--seconds", type=float, default=12.0)
+    args = parser.parse_args()
+    try:
+        speeds = [float(s) for s in args.speeds.split(",")]
+    except ValueError:
+        parser.error(f"--speeds {args.speeds!r}: expected comma-separated numbers in m/s")
+    print(json.dumps(landscape(ArtifactStore(args.store), args.ref, speeds, args.seconds)))
 
 
 if __name__ == "__main__":
