@@ -135,7 +135,7 @@ def test_vx_balance_gives_every_forward_speed_bin_the_same_share(
 
     prior, motions = prior_and_motions
     targets = posterior_targets(prior, motions, COMMANDS)
-    weights = targets.vx_balance_weights()
+    weights = targets.vx_balance_weights
     assert weights.shape == (len(targets),) and (weights > 0).all()
     bins = torch.floor(targets.command[:, 0] / POSTERIOR_BALANCE_BIN + 1e-6).long()
     totals = torch.stack([weights[bins == b].sum() for b in bins.unique()])

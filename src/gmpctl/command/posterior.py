@@ -26,6 +26,7 @@ commanded speed is pulled towards its own real motion as hard as the common ones
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -69,9 +70,11 @@ class PosteriorTargets:
     def __len__(self) -> int:
         return int(self.current.shape[0])
 
+    @functools.cached_property
     def vx_balance_weights(self) -> torch.Tensor:
         """``(N,)`` sampling weights that give every forward-command bin of
-        :data:`POSTERIOR_BALANCE_BIN` m/s the same total (each bin's pairs alike)."""
+        :data:`POSTERIOR_BALANCE_BIN` m/s the same total (each bin's pairs alike); computed
+        once, not at every training step."""
         bins = torch.floor(self.command[:, 0] / POSTERIOR_BALANCE_BIN + 1e-6).long()
         _, index, counts = torch.unique(bins, return_inverse=True, return_counts=True)
         return 1.0 / counts[index].double()
@@ -79,7 +82,7 @@ class PosteriorTargets:
     def draw(self, n: int, balance: PosteriorBalance, gen: torch.Generator) -> torch.Tensor:
         """``(n,)`` indices of the pairs of one step of the posterior term."""
         if balance == "vx":
-            return torch.multinomial(self.vx_balance_weights(), n, replacement=True, generator=gen)
+            return torch.multinomial(self.vx_balance_weights, n, replacement=True, generator=gen)
         return torch.randint(0, len(self), (n,), generator=gen)
 
 
