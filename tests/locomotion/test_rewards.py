@@ -440,6 +440,39 @@ def test_interval_anchor_re_anchors_on_its_period_and_when_drifted(
     torch.testing.assert_close(ref.state, expected, rtol=1e-5, atol=1e-5)
 
 
+def test_touchdown_anchor_re_anchors_a_robot_that_lands_while_its_reference_foot_swings(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+    ref = reference_from_artifact(store, command, 2)
+    env = make(scene, reference=ref, anchor="touchdown", reanchor_error=100.0)
+    env.step(torch.zeros(2, J))
+    raw = ref.raw().clone()
+    raw[1, ref.layout.slices["height"]] += 0.5  # env 1's reference: both feet in the air
+    ref.anchor(torch.arange(2), raw)
+    assert env.gait_targets(ref.raw())[0][:, 0].tolist() == [True, False]  # left feet
+    # both robots' left feet land now after 0.3 s in the air, their right feet after a tap
+    env.last_contact[:], env.last_filtered_contact[:], env.seen_contact[:] = False, False, True
+    env.air_time[:] = torch.tensor([[0.3, 0.0], [0.3, 0.0]])
+    before = ref.state.clone()
+    keypoints = env.keypoints.clone()
+    env.step(torch.zeros(2, J))
+    assert env.contact.all()  # standing: every foot on the floor
+    assert env.touchdown.tolist() == [[True, False], [True, False]]
+    # env 0 landed in its reference's phase: it rolls on; env 1's reference was in the air
+    kv = (env.keypoints - keypoints) / env.dt
+    start = torch.stack((before[0], ref.normalise(env.features(kv))[1]))
+    expected = ref.model.decode(ref.encoder(env.command, start), start)
+    torch.testing.assert_close(ref.state, expected, rtol=1e-5, atol=1e-5)
+
+
+def test_touchdown_anchor_needs_the_reference_gait() -> None:
+    with pytest.raises(ValueError, match="anchor touchdown needs"):
+        TaskConfig(guidance="none", anchor="touchdown")
+    with pytest.raises(ValueError, match="gait off"):
+        TaskConfig(guidance="gmp", anchor="touchdown", gait=False)
+
+
 def test_features_constant_in_the_data_are_held_at_their_constant(
     scene: Scene, command_store: tuple[ArtifactStore, Artifact]
 ) -> None:

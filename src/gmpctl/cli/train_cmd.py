@@ -28,7 +28,7 @@ from gmpctl.core.device import check_device_spec
 from gmpctl.core.errors import InputError
 
 _GUIDANCE = ("gmp", "none", "amp", "clock")
-_ANCHORS = ("drift", "reset", "continuous", "interval")
+_ANCHORS = ("drift", "reset", "continuous", "interval", "touchdown")
 
 
 def train(
@@ -87,7 +87,9 @@ def train(
             "resets and when the robot's joints are more than 2 rad away; continuous: "
             "re-anchored every step (one frame ahead of the robot: pays for standing); "
             "reset: re-anchored at resets only; interval: as drift and also every "
-            "--reanchor-every s (the reference keeps the robot's own gait phase).",
+            "--reanchor-every s (the reference keeps the robot's own gait phase); "
+            "touchdown: as drift and also when a robot foot lands while the reference's "
+            "is in the air (the reference's phase follows the robot's steps).",
         ),
     ] = "drift",
     reanchor_every: Annotated[

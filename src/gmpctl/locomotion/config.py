@@ -9,7 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from gmpctl.core.commands import CommandConfig
 
 Guidance = Literal["gmp", "none", "amp", "clock"]
-Anchor = Literal["reset", "continuous", "drift", "interval"]
+Anchor = Literal["reset", "continuous", "drift", "interval", "touchdown"]
 ActionBase = Literal["default", "reference"]
 
 
@@ -135,7 +135,11 @@ class TaskConfig(_Model):
         "interval: as drift, and also re-anchored every reanchor_every_s of an episode, "
         "so the reference's gait phase is the "
         "robot's own (what the prior would do next from where the robot is, over the "
-        "next interval).",
+        "next interval); touchdown: as drift, and also re-anchored when a foot of the "
+        "robot touches down (filtered contact, after at least reanchor_min_air s in the "
+        "air) while the reference's foot on that side is off the floor, so a robot that "
+        "steps out of the reference's phase gets a reference in its own phase (what the "
+        "prior does next from the robot's landing) instead of paying less than standing.",
     )
     stand_reference: bool = Field(
         default=False,
@@ -177,6 +181,12 @@ class TaskConfig(_Model):
         gt=0,
         description="interval anchor: re-anchor every this many seconds of an episode "
         "(counted from the episode's start, so environments are staggered).",
+    )
+    reanchor_min_air: float = Field(
+        default=0.2,
+        gt=0,
+        description="touchdown anchor: the least air time (s) of a touchdown that re-anchors: "
+        "a step, not a tap (the reference's own G1 swings last 0.33-0.4 s).",
     )
     start_from_motion: float = Field(
         default=0.5,
@@ -245,6 +255,11 @@ class TaskConfig(_Model):
                 "gait_preview needs a gait source (guidance gmp or clock, gait on), got "
                 f"guidance {self.guidance!r}" + ("" if self.gait else " with gait off")
             )
+        if self.anchor == "touchdown" and not (self.gait and self.guidance == "gmp"):
+            raise ValueError(
+                "anchor touchdown needs the GMP reference's gait (guidance gmp, gait on), got "
+                f"guidance {self.guidance!r}" + ("" if self.gait else " with gait off")
+            )
         if self.imitation_gate_yaw is not None and self.imitation_gate is None:
             raise ValueError("imitation_gate_yaw needs imitation_gate (the gate it is a factor of)")
         if self.imitation_gate_ramp_steps and self.imitation_gate is None:
@@ -276,5 +291,6 @@ LATER_SETTINGS: dict[str, dict[str, Any]] = {
         "imitation_gate_ramp_steps": 0.0,
         "imitation_gate_gait": True,
         "stand_reference": False,
+        "reanchor_min_air": 0.2,
     },
 }

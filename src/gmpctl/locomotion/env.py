@@ -169,7 +169,7 @@ class LocomotionEnv(VecEnv):
         self.contact_time = z(n, 2)
         self.last_contact = torch.zeros(n, 2, dtype=torch.bool)
         self.seen_contact = torch.zeros(n, 2, dtype=torch.bool)
-        self.last_filtered_contact = torch.zeros(n, 2, dtype=torch.bool)
+        self.last_filtered_contact, self.touchdown = z(n, 2).bool(), z(n, 2).bool()
         self.command = z(n, 3)
         self.to_resample = torch.zeros(n, dtype=torch.long)
         self.to_push = torch.zeros(n, dtype=torch.long)

@@ -11,6 +11,9 @@ Every policy step the generator advances each environment's reference by one fra
   natural motion of its own (the prior sees its own kind of frames) and the robot has to
   follow it; only a robot that has fallen far behind gets a new start;
 * ``interval``: as ``drift``, and also re-anchored every ``reanchor_every_s``;
+* ``touchdown``: as ``drift``, and also re-anchored when a robot foot lands (after at
+  least ``reanchor_min_air`` s off the floor) while the reference's foot on that side is
+  in the air: the reference's phase follows the robot's steps, not its own clock;
 * ``reset``: re-anchored at resets only;
 * ``continuous``: re-anchored every step: the reference is always one step ahead of
   wherever the robot is, which pays about as well for standing as for walking.
@@ -231,12 +234,17 @@ def advance_reference(
     assert reference is not None
     live = (~dones).nonzero().flatten()
     anchor = env.config.anchor
-    if anchor in ("drift", "interval"):
-        q_ref = reference.raw()[live][:, reference.layout.slices["q"]]
+    if anchor in ("drift", "interval", "touchdown"):
+        raw = reference.raw()[live]
+        q_ref = raw[:, reference.layout.slices["q"]]
         far = (env.dof_pos[live] - q_ref).norm(dim=1) > env.config.reanchor_error
         if anchor == "interval":
             every = max(1, round(env.config.reanchor_every_s / env.dt))
             far |= env.episode_length_buf[live] % every == 0
+        elif anchor == "touchdown":
+            out_of_phase = (env.touchdown[live] & ~env.gait_targets(raw)[0]).any(dim=1)
+            log["/reference/touchdown_anchor_rate"] = out_of_phase.float().mean()
+            far |= out_of_phase
         log["/reference/reanchor_rate"] = far.float().mean()
         live_far = live[far]
         reference.anchor(live_far, env.features(kv)[live_far])

@@ -231,8 +231,12 @@ def update_contacts(env: LocomotionEnv) -> None:
     at the last step, legged_gym's), the feet seen on the floor since the reset, the air
     time, reset by a contact (a raw one with ``rewards.feet_air_time_unfiltered``), and the
     time each foot has been off the floor on its raw contacts (``raw_air_time``) and on the
-    floor on its filtered ones (``contact_time``)."""
+    floor on its filtered ones (``contact_time``), and the feet that touched down this step
+    after at least ``reanchor_min_air`` s in the air (``touchdown``: filtered contacts)."""
     filtered = env.contact | env.last_contact
+    # a touchdown after at least the touchdown anchor's air time (reference.advance_reference)
+    landed = filtered & ~env.last_filtered_contact & env.seen_contact
+    env.touchdown = landed & (env.air_time >= env.config.reanchor_min_air)
     env.seen_contact |= filtered
     env.air_time *= ~(env.contact if env.profile.rewards.feet_air_time_unfiltered else filtered)
     env.raw_air_time = (env.raw_air_time + env.dt) * ~env.contact  # off since the last contact
