@@ -29,12 +29,13 @@ SETTLE_S = 2.0
 ALTERNATION = (0.8, 2.5)
 
 
-def gait_figures(layout, frames: torch.Tensor, sole: torch.Tensor, fps: float) -> dict:  # type: ignore[no-untyped-def]
+def gait_figures(layout, frames: torch.Tensor, sole: torch.Tensor, fps: float, toes=None) -> dict:  # type: ignore[no-untyped-def]
     """Per foot of raw reference frames ``(T, D)``: lift-offs per second, share of frames
-    in contact (the gait reward's contacts), the 95th percentile of the sole's height (cm,
-    the swing apex the gait reward asks for), and the mean forward speed."""
+    in contact (the gait reward's contacts, with the profile's toes where ``toes``, the
+    env's ``toe_key``, names them), the 95th percentile of the sole's height (cm, the
+    swing apex the gait reward asks for), and the mean forward speed."""
     feet = tuple(layout.keypoint_names.index(n) for n in ("left_foot", "right_foot"))
-    contact, height = reference_gait(layout, frames, feet, sole)
+    contact, height = reference_gait(layout, frames, feet, sole, toes)
     c = contact.numpy()
     lifts = (c[:-1] & ~c[1:]).sum(0) / (len(c) / fps)
     return {
@@ -45,9 +46,9 @@ def gait_figures(layout, frames: torch.Tensor, sole: torch.Tensor, fps: float) -
     }
 
 
-def _gait(layout, frames: torch.Tensor, sole: torch.Tensor, fps: float) -> dict:  # type: ignore[no-untyped-def]
+def _gait(layout, frames: torch.Tensor, sole: torch.Tensor, fps: float, toes=None) -> dict:  # type: ignore[no-untyped-def]
     """:func:`gait_figures` and whether both feet alternate within :data:`ALTERNATION`."""
-    out = gait_figures(layout, frames, sole, fps)
+    out = gait_figures(layout, frames, sole, fps, toes)
     lo, hi = ALTERNATION
     out["alternates"] = all(lo <= x <= hi for x in out["liftoffs_per_s"])
     return out
@@ -94,7 +95,8 @@ def command_gait(store: ArtifactStore, ref: str, speeds: list[float], seconds: f
     out: dict = {"command": art.ref, "seconds": seconds, "starts": {}}
     for label, shown in rollouts.items():
         out["starts"][label] = {
-            f"{v:g}": _gait(layout, shown[i], env.sole, fps) for i, v in enumerate(speeds)
+            f"{v:g}": _gait(layout, shown[i], env.sole, fps, env.toe_key)
+            for i, v in enumerate(speeds)
         }
     return out
 

@@ -32,8 +32,8 @@ from command_gait import gait_figures
 FPS = 50
 
 
-def _gait(layout, frames: torch.Tensor, sole: torch.Tensor) -> dict:  # type: ignore[no-untyped-def]
-    return gait_figures(layout, frames, sole, FPS)
+def _gait(layout, frames: torch.Tensor, sole: torch.Tensor, toes=None) -> dict:  # type: ignore[no-untyped-def]
+    return gait_figures(layout, frames, sole, FPS, toes)
 
 
 def main() -> None:
@@ -62,7 +62,7 @@ def main() -> None:
         for _ in range(10 * FPS):
             ref.advance(cmd)
             frames.append(ref.raw()[0].clone())
-        out["free_running"][label] = _gait(lay, torch.stack(frames[2 * FPS :]), sole)
+        out["free_running"][label] = _gait(lay, torch.stack(frames[2 * FPS :]), sole, env.toe_key)
     env = eval_env(store, art, n, seed=0)
     ref = env.reference
     assert ref is not None
@@ -83,7 +83,7 @@ def main() -> None:
     rp = lay.slices["roll_pitch"]
     for s in range(10):
         window = torch.stack(shown[s * FPS : (s + 1) * FPS])
-        row = _gait(lay, window, sole)
+        row = _gait(lay, window, sole, env.toe_key)
         row["roll_pitch_mean"] = [round(float(x), 3) for x in window[:, rp].mean(0)]
         row["reanchor_rate"] = round(sum(anchors[s * FPS : (s + 1) * FPS]) / FPS, 3)
         per_second.append(row)

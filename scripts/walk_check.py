@@ -33,7 +33,7 @@ from gmpctl.core.commands import parse_schedule, schedule_frames
 from gmpctl.core.features import FeatureLayout, motion_to_features
 from gmpctl.core.robot_profile import load_robot_profile
 from gmpctl.core.store import ArtifactStore
-from gmpctl.locomotion.gait import reference_gait
+from gmpctl.locomotion.gait import reference_gait, toe_keys
 from gmpctl.locomotion.rollout import roll_out
 
 SCHEDULE = "0:0; 2:0.5; 7:1.0; 12:1.0,0,0.3; 17:0"
@@ -56,7 +56,9 @@ def _swings(contact: np.ndarray, height: np.ndarray) -> tuple[int, list[float], 
     return len(lifts), apexes, [e - int(u) for u, e in zip(lifts, ends, strict=False)]
 
 
-def _feet(r, layout: FeatureLayout, soles: list[float], lo: int, hi: int, fps: float) -> dict:  # type: ignore[no-untyped-def]
+def _feet(  # type: ignore[no-untyped-def]
+    r, layout: FeatureLayout, soles: list[float], lo: int, hi: int, fps: float, toes=None
+) -> dict:
     """Per foot over frames ``lo:hi`` of rollout ``r``: lift-offs per second and the median
     swing apex, and with GMP guidance the same of the reference's feet."""
     m, feet = r.motion, {}
@@ -77,7 +79,8 @@ def _feet(r, layout: FeatureLayout, soles: list[float], lo: int, hi: int, fps: f
     if r.reference is not None:  # the reference's own stepping over the same window
         idx = tuple(layout.keypoint_names.index(name) for name in m.foot_names)
         raw = torch.as_tensor(r.reference[lo:hi], dtype=torch.float32)
-        contact, height = (x.numpy() for x in reference_gait(layout, raw, idx, torch.tensor(soles)))
+        gait = reference_gait(layout, raw, idx, torch.tensor(soles), toes)
+        contact, height = (x.numpy() for x in gait)
         for f, name in enumerate(m.foot_names):
             count, _, _ = _swings(contact[:, f], height[:, f])
             feet[name]["reference_liftoffs_per_s"] = round(count / seconds, 2)
@@ -119,12 +122,13 @@ def _figures(r, items: list, frames: int, fps: float) -> dict:  # type: ignore[n
         segments.append(seg)
     profile = load_robot_profile(m.metadata.get("profile", "unitree_g1"))
     soles = [f.sole_height for f in (profile.feet.left, profile.feet.right)]
+    toes = toe_keys(layout.keypoint_names, profile.feet)  # the reference's toes, as training's
     return {
         "fell": r.fell,
         "seconds": round(n / fps, 2),
         "segments": segments,
-        "feet_at_1_0": _feet(r, layout, soles, round(7 * fps), min(round(12 * fps), n), fps),
-        "feet_at_0_5": _feet(r, layout, soles, round(2 * fps), min(round(7 * fps), n), fps),
+        "feet_at_1_0": _feet(r, layout, soles, round(7 * fps), min(round(12 * fps), n), fps, toes),
+        "feet_at_0_5": _feet(r, layout, soles, round(2 * fps), min(round(7 * fps), n), fps, toes),
     }
 
 
