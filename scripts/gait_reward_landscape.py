@@ -18,7 +18,12 @@ most) for robots whose feet do:
 * ``step_late_K``: the reference's own steps, K frames late (a robot that steps as the
   reference does but out of its phase); ``step_random_phase``: the mean over every lag
   within 1.2 s (stepping at a random phase); ``step_mirrored``: the reference's steps with
-  the feet swapped (the other foot first).
+  the feet swapped (the other foot first);
+* ``touchdown_step_late_K``, ``touchdown_step_random_phase``: the same late steppers under
+  the touchdown anchor (``task.anchor = "touchdown"``): their reference is re-anchored to
+  the late robot's frame whenever one of its feet lands while the reference's foot on that
+  side is off the floor or landed more than ``reanchor_phase_tol`` before
+  (:func:`touchdown_late`; ``touchdown_anchors_per_s``: how often, mean over the lags).
 
 With them, the reference's own contact share per foot, and the shares of its frames in
 double support and with both feet off the floor. The profile weights turn them into
@@ -54,6 +59,57 @@ def _terms(contact: torch.Tensor, height: torch.Tensor, ref_c, ref_h, sigma: flo
     }
 
 
+def _air_time(c: torch.Tensor, dt: float) -> torch.Tensor:
+    """``(T, 2)`` time each foot of contacts ``c (T, 2)`` had been off the floor before
+    each frame (0 at the first frame)."""
+    air, run = torch.zeros(c.shape), torch.zeros(c.shape[1])
+    for t in range(1, len(c)):
+        run = (run + dt) * ~c[t - 1]
+        air[t] = run
+    return air
+
+
+@torch.no_grad()
+def touchdown_late(env, art, store, frames, cmd, lags, sigma):  # type: ignore[no-untyped-def]
+    """Under the touchdown anchor (``task.anchor = "touchdown"``): per lag ``k``, the gait
+    terms of a robot that steps as the reference ``frames (T, D)`` does but ``k`` frames
+    late, against a reference that rolls out from ``frames[max lag]`` and is re-anchored to
+    the robot's frame whenever a robot foot lands (after at least ``reanchor_min_air`` s in
+    the air) while the reference's foot on that side is off the floor or has been down for
+    more than ``reanchor_phase_tol``, as training does
+    (:func:`gmpctl.locomotion.reference.advance_reference`). Also the anchors per second."""
+    from gmpctl.locomotion.reference import reference_from_artifact
+
+    layout, dt = env.reference.layout, env.dt
+    feet = tuple(layout.keypoint_names.index(n) for n in ("left_foot", "right_foot"))
+    ks = torch.tensor(list(lags))
+    gen = reference_from_artifact(store, art, len(ks))
+    c, h = gait.reference_gait(layout, frames, feet, env.sole, env.toe_key)
+    air = _air_time(c, dt)
+    t0, ids = len(ks), torch.arange(len(ks))
+    gen.anchor(ids, frames[t0].expand(len(ks), -1))
+    cm, fh, anchors = torch.zeros(len(ks)), torch.zeros(len(ks)), torch.zeros(len(ks))
+    held = torch.zeros(len(ks), 2)  # the reference's time in contact (s), as training's
+    task = env.config
+    for t in range(t0, len(frames)):
+        rc, rh, rt = c[t - ks], h[t - ks], c[t - ks] & ~c[(t - 1 - ks).clamp(min=0)]
+        gc, gh = gait.reference_gait(layout, gen.raw(), feet, env.sole, env.toe_key)
+        held = (held + dt) * gc
+        cm += gait.contact_match(rc, gc)
+        fh += gait.foot_height_kernel(rh, gh, sigma)
+        in_phase = gc & (held <= task.reanchor_phase_tol)
+        landed = (rt & (air[t - ks] >= task.reanchor_min_air) & ~in_phase).any(dim=1)
+        anchors += landed.float()
+        held[landed] = 0.0
+        gen.anchor(ids[landed], frames[t - ks[landed]])
+        gen.advance(cmd.expand(len(ks), -1))
+    n = len(frames) - t0
+    return {
+        int(k): {"contact_match": float(cm[i] / n), "foot_height": float(fh[i] / n)}
+        for i, k in enumerate(ks)
+    }, float(anchors.mean() / (n * dt))
+
+
 def landscape(store: ArtifactStore, ref: str, speeds: list[float], seconds: float) -> dict:
     """The figures of every speed (see the module docstring)."""
     env, art, rollouts = reference_rollouts(store, ref, speeds, seconds)
@@ -81,6 +137,13 @@ def landscape(store: ArtifactStore, ref: str, speeds: list[float], seconds: floa
         }
         for k in (5, 10, 25):
             rows[f"step_late_{k}"] = late[k]
+        cmd = torch.tensor([[v, 0.0, 0.0]])
+        anchored, per_s = touchdown_late(env, art, store, frames, cmd, lags, sigma)
+        rows["touchdown_step_random_phase"] = {
+            t: sum(x[t] for x in anchored.values()) / len(anchored) for t in weights
+        }
+        for k in (5, 10, 25):
+            rows[f"touchdown_step_late_{k}"] = anchored[k]
         out[f"{v:g}"] = {
             "lift_offs_per_s": [
                 round(float(x), 2) for x in (c_ref[:-1] & ~c_ref[1:]).sum(0) / (n / fps)
@@ -88,6 +151,7 @@ def landscape(store: ArtifactStore, ref: str, speeds: list[float], seconds: floa
             "contact_share": [round(float(x), 3) for x in c_ref.float().mean(0)],
             "double_support_share": round(float(c_ref.all(1).float().mean()), 3),
             "flight_share": round(float((~c_ref).all(1).float().mean()), 3),
+            "touchdown_anchors_per_s": round(per_s, 2),
             "values": {r: {t: round(x, 3) for t, x in val.items()} for r, val in rows.items()},
             "reward_per_s": {
                 r: round(sum(weights[t] * x for t, x in val.items()), 2) for r, val in rows.items()

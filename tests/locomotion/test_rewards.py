@@ -440,8 +440,9 @@ def test_interval_anchor_re_anchors_on_its_period_and_when_drifted(
     torch.testing.assert_close(ref.state, expected, rtol=1e-5, atol=1e-5)
 
 
-def test_touchdown_anchor_re_anchors_a_robot_that_lands_while_its_reference_foot_swings(
-    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+@pytest.mark.parametrize("held_s", [0.04, 0.5])
+def test_touchdown_anchor_re_anchors_a_robot_that_lands_out_of_its_reference_phase(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact], held_s: float
 ) -> None:
     store, command = command_store
     ref = reference_from_artifact(store, command, 2)
@@ -454,14 +455,17 @@ def test_touchdown_anchor_re_anchors_a_robot_that_lands_while_its_reference_foot
     # both robots' left feet land now after 0.3 s in the air, their right feet after a tap
     env.last_contact[:], env.last_filtered_contact[:], env.seen_contact[:] = False, False, True
     env.air_time[:] = torch.tensor([[0.3, 0.0], [0.3, 0.0]])
+    ref.contact_time[0] = held_s  # env 0's reference foot: down since held_s
     before = ref.state.clone()
     keypoints = env.keypoints.clone()
     env.step(torch.zeros(2, J))
     assert env.contact.all()  # standing: every foot on the floor
     assert env.touchdown.tolist() == [[True, False], [True, False]]
-    # env 0 landed in its reference's phase: it rolls on; env 1's reference was in the air
+    # env 0 landed within reanchor_phase_tol (0.1 s) of its reference's foot: it rolls on,
+    # else it is re-anchored; env 1's reference foot was in the air: re-anchored
     kv = (env.keypoints - keypoints) / env.dt
-    start = torch.stack((before[0], ref.normalise(env.features(kv))[1]))
+    robot = ref.normalise(env.features(kv))
+    start = torch.stack((before[0] if held_s < 0.1 else robot[0], robot[1]))
     expected = ref.model.decode(ref.encoder(env.command, start), start)
     torch.testing.assert_close(ref.state, expected, rtol=1e-5, atol=1e-5)
 

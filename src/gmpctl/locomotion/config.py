@@ -137,7 +137,8 @@ class TaskConfig(_Model):
         "robot's own (what the prior would do next from where the robot is, over the "
         "next interval); touchdown: as drift, and also re-anchored when a foot of the "
         "robot touches down (filtered contact, after at least reanchor_min_air s in the "
-        "air) while the reference's foot on that side is off the floor, so a robot that "
+        "air) while the reference's foot on that side is off the floor or has been down "
+        "longer than reanchor_phase_tol, so a robot that "
         "steps out of the reference's phase gets a reference in its own phase (what the "
         "prior does next from the robot's landing) instead of paying less than standing.",
     )
@@ -187,6 +188,14 @@ class TaskConfig(_Model):
         gt=0,
         description="touchdown anchor: the least air time (s) of a touchdown that re-anchors: "
         "a step, not a tap (the reference's own G1 swings last 0.33-0.4 s).",
+    )
+    reanchor_phase_tol: float = Field(
+        default=0.1,
+        ge=0,
+        description="touchdown anchor: a robot foot that lands at most this long (s) after "
+        "the reference's foot on that side is in phase and does not re-anchor (a robot "
+        "stepping 0.1 s late earns 73% of the gait terms, 0.2 s late 50%: "
+        "scripts/gait_reward_landscape.py).",
     )
     start_from_motion: float = Field(
         default=0.5,
@@ -292,5 +301,6 @@ LATER_SETTINGS: dict[str, dict[str, Any]] = {
         "imitation_gate_gait": True,
         "stand_reference": False,
         "reanchor_min_air": 0.2,
+        "reanchor_phase_tol": 0.1,
     },
 }

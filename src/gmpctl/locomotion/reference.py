@@ -62,6 +62,9 @@ class ReferenceGenerator:
         """``(B, horizon, D)`` normalised frames 1..horizon steps after ``state``."""
         self.stale = torch.zeros(num_envs, dtype=torch.bool, device=device)
         """Environments whose preview must be regenerated (anchored since)."""
+        self.contact_time = torch.zeros(num_envs, 2, device=device)
+        """Touchdown anchor: seconds each reference foot has been in contact up to the
+        current frame (:func:`track_reference_contacts`)."""
         self._held: tuple[torch.Tensor, torch.Tensor] | None = None
         """:meth:`hold`'s raw frame and its preview ``(horizon, D)``, generated once."""
 
@@ -241,8 +244,10 @@ def advance_reference(
         if anchor == "interval":
             every = max(1, round(env.config.reanchor_every_s / env.dt))
             far |= env.episode_length_buf[live] % every == 0
-        elif anchor == "touchdown":
-            out_of_phase = (env.touchdown[live] & ~env.gait_targets(raw)[0]).any(dim=1)
+        elif anchor == "touchdown":  # in phase: the reference's foot landed just before
+            contact = env.gait_targets(raw)[0]
+            held = contact & (reference.contact_time[live] <= env.config.reanchor_phase_tol)
+            out_of_phase = (env.touchdown[live] & ~held).any(dim=1)
             log["/reference/touchdown_anchor_rate"] = out_of_phase.float().mean()
             far |= out_of_phase
         log["/reference/reanchor_rate"] = far.float().mean()
@@ -252,5 +257,21 @@ def advance_reference(
         reference.anchor(live, env.features(kv)[live])
     anchor_standing(env, live)
     env.ref_next[live] = reference.advance_some(live, env.command[live])
+    if anchor == "touchdown":
+        track_reference_contacts(env, live, far)
     if env.gait_phase is not None:
         env.gait_phase.update(live, env.gait_targets(reference.raw()[live])[0][:, 0])
+
+
+def track_reference_contacts(
+    env: LocomotionEnv, ids: torch.Tensor, anchored: torch.Tensor | None = None
+) -> None:
+    """Touchdown anchor: advance the reference's per-foot contact time of environments
+    ``ids`` to their new current frame, restarted where ``anchored (n,)`` (all, if None:
+    resets) since the reference's feet then start from the robot's."""
+    reference = env.reference
+    assert reference is not None
+    contact = env.gait_targets(reference.raw()[ids])[0]
+    held = reference.contact_time[ids]
+    held = held * 0.0 if anchored is None else held * ~anchored[:, None]
+    reference.contact_time[ids] = (held + env.dt) * contact

@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from gmpctl.core.commands import sample_commands, sample_intervals
-from gmpctl.locomotion.reference import anchor_standing
+from gmpctl.locomotion.reference import anchor_standing, track_reference_contacts
 from gmpctl.locomotion.rewards import heading_velocity
 
 if TYPE_CHECKING:
@@ -89,3 +89,5 @@ def _anchor_reference(
     env.ref_next[ids] = env.reference.advance_some(ids, env.command[ids])
     if env.gait_phase is not None:
         env.gait_phase.reset(ids, env.gait_targets(env.reference.raw()[ids])[0][:, 0])
+    if env.config.anchor == "touchdown":
+        track_reference_contacts(env, ids)
