@@ -153,3 +153,41 @@ def test_gait_phase_is_bounded_by_the_previewed_contacts() -> None:
     got = tracker.phase(preview, frames)
     expected = 0.55 * torch.tensor([4 / (4 + 5), 4 / (4 + 1), 4 / (4 + 9)])
     torch.testing.assert_close(got, expected)
+
+
+def _irregular_walk(tracker: gait.GaitPhase, seed: int = 0) -> torch.Tensor:
+    """Phases over a left foot whose stance and swing lengths vary from step to step
+    (24-36 and 14-26 frames), sampled every frame with a 4/8-frame preview of it."""
+    g = torch.Generator().manual_seed(seed)
+    contact: list[bool] = []
+    while len(contact) < 600:
+        contact += [True] * int(torch.randint(24, 37, (1,), generator=g))
+        contact += [False] * int(torch.randint(14, 27, (1,), generator=g))
+    c = torch.tensor(contact + [True] * 8)
+    ids, frames = torch.arange(1), (4, 8)
+    tracker.reset(ids, c[:1])
+    out = []
+    for t in range(1, 600):
+        preview = c[[t + 4, t + 8]][None]
+        tracker.update(ids, c[t : t + 1], preview, frames)
+        out.append(float(tracker.phase(preview, frames)[0]))
+    return torch.tensor(out)
+
+
+def test_smoothed_gait_phase_moves_without_jumps_at_the_walks_own_rate() -> None:
+    smooth = _irregular_walk(gait.GaitPhase(1, 0.02, smooth=True))
+    raw = _irregular_walk(gait.GaitPhase(1, 0.02))
+    step = lambda p: torch.remainder(p[1:] - p[:-1] + 0.5, 1.0) - 0.5  # noqa: E731
+    # the estimate recomputed each frame jumps where a phase ends early or late
+    assert step(raw).abs().max() > 0.1
+    # the integrated one never moves back, never by more than 0.1 a frame, and keeps the
+    # walk's rate: one cycle per stride (mean stride 50 frames: 0.02 a frame)
+    assert step(smooth).min() >= 0.0 and step(smooth).max() < 0.1
+    assert float(step(smooth).mean()) == pytest.approx(1 / 50, rel=0.15)
+
+
+def test_smoothed_gait_phase_needs_the_reference_phase() -> None:
+    from gmpctl.locomotion.config import TaskConfig
+
+    with pytest.raises(ValueError, match="gait_phase_smooth needs gait_phase"):
+        TaskConfig(gait_phase_smooth=True)

@@ -76,6 +76,13 @@ class TaskConfig(_Model):
         "can be warm-started on GMP with the same meaning of that input. Off: the "
         "reference's gait is shown only as contacts and heights (gait, gait_preview).",
     )
+    gait_phase_smooth: bool = Field(
+        default=False,
+        description="gait_phase: integrate the observed phase frame by frame toward its "
+        "next event (lift-off, touch-down) instead of recomputing it from the elapsed and "
+        "expected frames, which jumped by more than 0.1 four times a second at 1.0 m/s "
+        "(the clock's phase moves 0.025 a frame; scripts/gait_phase_quality.py).",
+    )
     imitation_gate: float | None = Field(
         default=None,
         gt=0,
@@ -264,6 +271,8 @@ class TaskConfig(_Model):
                 "gait_preview needs a gait source (guidance gmp or clock, gait on), got "
                 f"guidance {self.guidance!r}" + ("" if self.gait else " with gait off")
             )
+        if self.gait_phase_smooth and not self.gait_phase:
+            raise ValueError("gait_phase_smooth needs gait_phase (the phase it smooths)")
         if self.anchor == "touchdown" and not (self.gait and self.guidance == "gmp"):
             raise ValueError(
                 "anchor touchdown needs the GMP reference's gait (guidance gmp, gait on), got "
@@ -294,6 +303,7 @@ LATER_SETTINGS: dict[str, dict[str, Any]] = {
         "action_filter": None,
         "gait_preview": [],
         "gait_phase": False,
+        "gait_phase_smooth": False,
         "imitation_gate": None,
         "imitation_gate_yaw": None,
         "imitation_gate_tau": None,

@@ -111,7 +111,7 @@ class LocomotionEnv(VecEnv):
         self.decimation = profile.physics.decimation
         self.dt = profile.physics.timestep * self.decimation
         self.max_episode_length = round(config.episode_s / self.dt)
-        self.gait_phase = gait.GaitPhase(num_envs, self.dt) if config.gait_phase else None
+        self.gait_phase = gait.gait_phase_of(config, num_envs, self.dt)
         self.cfg: dict[str, Any] = {"task": config.model_dump(mode="json")}
         self.generator = torch.Generator().manual_seed(seed)
         self.rng = np.random.default_rng(seed)

@@ -18,11 +18,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import torch
 
 from gmpctl.core.features import CONTACT_SPEED, FeatureLayout
 from gmpctl.core.robot_profile.sections import Feet
+
+if TYPE_CHECKING:
+    from gmpctl.locomotion.config import TaskConfig
 
 #: A reference foot touches when its sole is this close to the floor (m) and it moves
 #: slower than :data:`~gmpctl.core.features.CONTACT_SPEED` horizontally. On the G1's
@@ -152,46 +156,86 @@ class GaitPhase:
     within a walk, and the estimate follows them one phase late.
     """
 
-    def __init__(self, n: int, dt: float) -> None:
+    def __init__(self, n: int, dt: float, smooth: bool = False) -> None:
         stance = round(CLOCK_PERIOD * CLOCK_STANCE / dt)
         self._default = torch.tensor([round(CLOCK_PERIOD / dt) - stance, stance]).float()
         self.stance = torch.ones(n, dtype=torch.bool)
         self.elapsed = torch.zeros(n)
         self.length = self._default.repeat(n, 1)  # frames of the last swing, stance
+        self.smooth = smooth
+        """``task.gait_phase_smooth``: the phase is integrated (:meth:`update`), not
+        recomputed each frame; the estimate jumped by more than 0.1 four times a second."""
+        self.value = torch.zeros(n)  # the integrated phase (smooth)
 
     def reset(self, ids: torch.Tensor, contact: torch.Tensor) -> None:
         """Restart ``ids`` at the start of a phase: stance where ``contact (k,)``."""
         self.stance[ids] = contact
         self.elapsed[ids] = 0.0
         self.length[ids] = self._default
+        self.value[ids] = torch.where(contact, 0.0, CLOCK_STANCE)
 
-    def update(self, ids: torch.Tensor, contact: torch.Tensor) -> None:
-        """One frame on for ``ids``, whose foot's contact is now ``contact (k,)``."""
+    def update(
+        self,
+        ids: torch.Tensor,
+        contact: torch.Tensor,
+        preview: torch.Tensor | None = None,
+        frames: tuple[int, ...] = (),
+    ) -> None:
+        """One frame on for ``ids``, whose foot's contact is now ``contact (k,)``; with
+        ``smooth``, the phase moves toward its next event's (lift-off at
+        :data:`CLOCK_STANCE`, touch-down at 1) by the share of it one frame is of the
+        frames still expected (``preview (k, K)``: as :meth:`phase`'s), without jumps:
+        an early event leaves it behind to catch up, a late one holds it at the event's
+        phase."""
         stance, elapsed = self.stance[ids], self.elapsed[ids]
         changed = contact != stance
         ended = ids[changed]
         self.length[ended, stance[changed].long()] = (elapsed[changed] + 1).clamp(2, 150)
         self.elapsed[ids] = torch.where(changed, 0.0, elapsed + 1)
         self.stance[ids] = contact
+        if self.smooth:
+            remaining = self._remaining(ids, preview, frames)
+            value = self.value[ids]
+            target = torch.where(contact, CLOCK_STANCE, 1.0)
+            ahead = torch.remainder(target - value, 1.0)
+            ahead = torch.where(ahead > 0.75, 0.0, ahead)  # past its event: wait for it
+            self.value[ids] = torch.remainder(value + ahead / remaining, 1.0)
 
-    def phase(
-        self, preview: torch.Tensor | None = None, frames: tuple[int, ...] = ()
+    def _remaining(
+        self, ids: torch.Tensor | None, preview: torch.Tensor | None, frames: tuple[int, ...]
     ) -> torch.Tensor:
-        """``(B,)`` phase in [0, 1); ``preview (B, K)``: the foot's contacts ``frames``
-        (increasing) ahead, when known."""
-        elapsed = self.elapsed
-        remaining = (self.length.gather(1, self.stance.long()[:, None])[:, 0] - elapsed).clamp(
+        """Frames still expected in the current phase of ``ids`` (all if None), from the
+        last one's length and, where known, the foot's contacts ``frames`` ahead."""
+        sel = slice(None) if ids is None else ids
+        stance, elapsed = self.stance[sel], self.elapsed[sel]
+        remaining = (self.length[sel].gather(1, stance.long()[:, None])[:, 0] - elapsed).clamp(
             min=1.0
         )
         if preview is not None and frames:
-            change = preview != self.stance[:, None]
+            change = preview != stance[:, None]
             seen = change.any(dim=1)
             first = change.float().argmax(dim=1)
             ks = torch.tensor(frames, dtype=torch.float32)
             before = torch.where(first > 0, ks[(first - 1).clamp(min=0)], 0.0) + 1
             bounded = torch.minimum(torch.maximum(remaining, before), ks[first])
             remaining = torch.where(seen, bounded, torch.maximum(remaining, ks[-1] + 1))
-        progress = elapsed / (elapsed + remaining)
+        return remaining
+
+    def phase(
+        self, preview: torch.Tensor | None = None, frames: tuple[int, ...] = ()
+    ) -> torch.Tensor:
+        """``(B,)`` phase in [0, 1); ``preview (B, K)``: the foot's contacts ``frames``
+        (increasing) ahead, when known (with ``smooth``: the integrated phase)."""
+        if self.smooth:
+            return self.value.clone()
+        elapsed = self.elapsed
+        progress = elapsed / (elapsed + self._remaining(None, preview, frames))
         return torch.where(
             self.stance, CLOCK_STANCE * progress, CLOCK_STANCE + (1 - CLOCK_STANCE) * progress
         )
+
+
+def gait_phase_of(config: TaskConfig, n: int, dt: float) -> GaitPhase | None:
+    """The reference's phase estimate of ``n`` environments, where the task observes it
+    (``task.gait_phase``)."""
+    return GaitPhase(n, dt, config.gait_phase_smooth) if config.gait_phase else None

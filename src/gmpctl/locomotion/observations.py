@@ -13,6 +13,7 @@ from tensordict import TensorDict
 from gmpctl.locomotion import gait
 from gmpctl.locomotion.amp import amp_observation
 from gmpctl.locomotion.frames import quat_rotate_inverse
+from gmpctl.locomotion.reference import left_preview
 
 if TYPE_CHECKING:
     from gmpctl.locomotion.env import LocomotionEnv
@@ -78,12 +79,9 @@ def reference_phase(env: LocomotionEnv) -> torch.Tensor:
     """``(B,)`` the GMP reference's gait phase (:class:`~gmpctl.locomotion.gait.GaitPhase`),
     bounded by the left foot's contacts in the gait preview when there is one."""
     assert env.gait_phase is not None and env.reference is not None
-    frames = env.config.gait_preview
-    preview = None
-    if frames:
-        left = [env.gait_targets(env.reference.preview_raw(k), ahead=k)[0][:, 0] for k in frames]
-        preview = torch.stack(left, dim=1)
-    return env.gait_phase.phase(preview, frames)
+    if env.gait_phase.smooth:  # integrated once per step (reference.advance_reference)
+        return env.gait_phase.phase()
+    return env.gait_phase.phase(left_preview(env), env.config.gait_preview)
 
 
 def _gait_block(env: LocomotionEnv) -> torch.Tensor:

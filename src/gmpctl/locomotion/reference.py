@@ -260,7 +260,13 @@ def advance_reference(
     if anchor == "touchdown":
         track_reference_contacts(env, live, far)
     if env.gait_phase is not None:
-        env.gait_phase.update(live, env.gait_targets(reference.raw()[live])[0][:, 0])
+        contact = env.gait_targets(reference.raw()[live])[0][:, 0]
+        if env.gait_phase.smooth:
+            preview = left_preview(env)
+            preview = None if preview is None else preview[live]
+            env.gait_phase.update(live, contact, preview, env.config.gait_preview)
+        else:
+            env.gait_phase.update(live, contact)
 
 
 def track_reference_contacts(
@@ -275,3 +281,15 @@ def track_reference_contacts(
     held = reference.contact_time[ids]
     held = held * 0.0 if anchored is None else held * ~anchored[:, None]
     reference.contact_time[ids] = (held + env.dt) * contact
+
+
+def left_preview(env: LocomotionEnv) -> torch.Tensor | None:
+    """``(B, K)`` the reference's left-foot contacts at the gait preview's frames (None
+    without a preview): what :class:`~gmpctl.locomotion.gait.GaitPhase` bounds its
+    expected phase lengths by."""
+    assert env.reference is not None
+    frames = env.config.gait_preview
+    if not frames:
+        return None
+    left = [env.gait_targets(env.reference.preview_raw(k), ahead=k)[0][:, 0] for k in frames]
+    return torch.stack(left, dim=1)
