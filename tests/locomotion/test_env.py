@@ -372,3 +372,26 @@ def test_gait_phase_shows_the_reference_phase_where_the_clock_shows_its_own(
     )
     with pytest.raises(ValueError, match="gait_phase needs the GMP reference"):
         TaskConfig(guidance="clock", gait_phase=True)
+
+
+def test_smoothed_gait_phase_moves_once_a_step_however_often_it_is_observed(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+    ref = reference_from_artifact(store, command, 2)
+    env = make(scene, 2, reference=ref, gait_phase=True, gait_phase_smooth=True, gait_preview=(4,))
+    env.to_resample[:] = 10**6
+    names = [name for name, _ in env.obs_layout.policy]
+    at = sum(size for name, size in env.obs_layout.policy[: names.index("clock_phase")])
+    tracker = env.gait_phase
+    assert tracker is not None and tracker.smooth
+    seen = []
+    for _ in range(6):
+        env.step(torch.zeros(2, 21))
+        first = env.get_observations()["policy"][:, at : at + 2]
+        torch.testing.assert_close(env.get_observations()["policy"][:, at : at + 2], first)
+        angle = 2 * torch.pi * tracker.value
+        torch.testing.assert_close(first, torch.stack((torch.sin(angle), torch.cos(angle)), 1))
+        seen.append(tracker.value.clone())
+    step = torch.remainder(torch.stack(seen).diff(dim=0) + 0.5, 1.0) - 0.5
+    assert (step >= 0).all() and (step < 0.1).all() and (step > 0).any()
