@@ -190,6 +190,18 @@ class TaskConfig(_Model):
         description="interval anchor: re-anchor every this many seconds of an episode "
         "(counted from the episode's start, so environments are staggered).",
     )
+    reference_warp: bool = Field(
+        default=False,
+        description="gmp: time-warp the reference to the robot's steps through its preview "
+        "(needs gait_preview): when a robot foot lands while the reference's is in the air, "
+        "the reference skips to the frame where its foot lands; when the reference's foot "
+        "would land while the robot's is in the air, it waits (at most "
+        "reference_warp_hold_s). The reference stays the prior's own motion "
+        "(gmpctl.locomotion.reference_warp).",
+    )
+    reference_warp_hold_s: float = Field(
+        default=0.2, ge=0, description="reference_warp: the longest wait for the robot's foot (s)."
+    )
     reanchor_min_air: float = Field(
         default=0.2,
         gt=0,
@@ -271,6 +283,11 @@ class TaskConfig(_Model):
                 "gait_preview needs a gait source (guidance gmp or clock, gait on), got "
                 f"guidance {self.guidance!r}" + ("" if self.gait else " with gait off")
             )
+        if self.reference_warp and not (self.gait and self.guidance == "gmp" and self.gait_preview):
+            raise ValueError(
+                "reference_warp needs the GMP reference's gait and its preview (guidance gmp, "
+                "gait on, gait_preview set)"
+            )
         if self.gait_phase_smooth and not self.gait_phase:
             raise ValueError("gait_phase_smooth needs gait_phase (the phase it smooths)")
         if self.anchor == "touchdown" and not (self.gait and self.guidance == "gmp"):
@@ -312,5 +329,7 @@ LATER_SETTINGS: dict[str, dict[str, Any]] = {
         "stand_reference": False,
         "reanchor_min_air": 0.2,
         "reanchor_phase_tol": 0.1,
+        "reference_warp": False,
+        "reference_warp_hold_s": 0.2,
     },
 }

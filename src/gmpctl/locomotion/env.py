@@ -170,6 +170,7 @@ class LocomotionEnv(VecEnv):
         self.last_contact = torch.zeros(n, 2, dtype=torch.bool)
         self.seen_contact = torch.zeros(n, 2, dtype=torch.bool)
         self.last_filtered_contact, self.touchdown = z(n, 2).bool(), z(n, 2).bool()
+        self.warp_held = torch.zeros(n, dtype=torch.long)  # frames held (reference_warp)
         self.command = z(n, 3)
         self.to_resample = torch.zeros(n, dtype=torch.long)
         self.to_push = torch.zeros(n, dtype=torch.long)

@@ -38,6 +38,7 @@ import torch
 from gmpctl.command import CommandEncoder
 from gmpctl.core.features import MIN_STD
 from gmpctl.core.robot_profile import RobotProfile
+from gmpctl.locomotion.reference_warp import warp_steps
 from gmpctl.prior import Prior
 
 if TYPE_CHECKING:
@@ -152,6 +153,24 @@ class ReferenceGenerator:
         return nxt
 
     @torch.no_grad()
+    def advance_by(self, ids: torch.Tensor, steps: torch.Tensor, command: torch.Tensor) -> None:
+        """Move the references ``ids`` (with fresh previews) ``steps (n,)`` frames on
+        through their preview under ``command (n, 3)``: 0 holds the current frame, 1 is
+        :meth:`advance_some`, ``k <= horizon`` skips to the frame ``k`` ahead; the preview
+        is extended by as many frames (``task.reference_warp``)."""
+        for k in steps.unique().tolist():
+            sel, cmd = ids[steps == k], command[steps == k]
+            if k == 0 or not sel.numel():
+                continue
+            ahead, cur, new = self.ahead[sel], self.ahead[sel, -1], []
+            for _ in range(int(k)):
+                cur = self._next(cmd, cur)
+                new.append(cur)
+            ahead = torch.cat((ahead, torch.stack(new, dim=1)), dim=1)
+            self.state[sel] = ahead[:, int(k) - 1]
+            self.ahead[sel] = ahead[:, int(k) :]
+
+    @torch.no_grad()
     def advance(self, command: torch.Tensor) -> torch.Tensor:
         """Step every reference one frame under ``command (B, 3)``; the new normalised frames."""
         if self.horizon == 0:
@@ -256,7 +275,17 @@ def advance_reference(
     elif anchor == "continuous":
         reference.anchor(live, env.features(kv)[live])
     anchor_standing(env, live)
-    env.ref_next[live] = reference.advance_some(live, env.command[live])
+    if env.config.reference_warp:
+        steps = warp_steps(env, live, reference.stale[live])
+        moved = live[steps != 1]
+        reference.advance_by(moved, steps[steps != 1], env.command[moved])
+        live_normal = live[steps == 1]
+        env.ref_next[live_normal] = reference.advance_some(live_normal, env.command[live_normal])
+        env.ref_next[moved] = reference.state[moved]
+        log["/reference/warp_hold_rate"] = (steps == 0).float().mean()
+        log["/reference/warp_skip_rate"] = (steps > 1).float().mean()
+    else:
+        env.ref_next[live] = reference.advance_some(live, env.command[live])
     if anchor == "touchdown":
         track_reference_contacts(env, live, far)
     if env.gait_phase is not None:

@@ -55,7 +55,7 @@ def reset(env: LocomotionEnv, ids: torch.Tensor) -> None:
     for buf in (*actions, env.last_dof_vel):
         buf[ids] = 0.0
     env.air_time[ids], env.raw_air_time[ids] = 0.0, 0.0
-    env.contact_time[ids] = 0.0
+    env.contact_time[ids], env.warp_held[ids] = 0.0, 0
     env.gate_velocity[ids] = heading_velocity(env)[ids]  # the start state's own velocity
     env.last_contact[ids] = env.contact[ids]
     env.last_filtered_contact[ids] = env.contact[ids]
