@@ -13,7 +13,8 @@ Every policy step the generator advances each environment's reference by one fra
 * ``interval``: as ``drift``, and also re-anchored every ``reanchor_every_s``;
 * ``touchdown``: as ``drift``, and also re-anchored when a robot foot lands (after at
   least ``reanchor_min_air`` s off the floor) while the reference's foot on that side is
-  in the air: the reference's phase follows the robot's steps, not its own clock;
+  in the air or has been down longer than ``reanchor_phase_tol``: the reference's phase
+  follows the robot's steps, not its own clock;
 * ``reset``: re-anchored at resets only;
 * ``continuous``: re-anchored every step: the reference is always one step ahead of
   wherever the robot is, which pays about as well for standing as for walking.
@@ -286,10 +287,13 @@ def advance_reference(
         log["/reference/warp_skip_rate"] = (steps > 1).float().mean()
     else:
         env.ref_next[live] = reference.advance_some(live, env.command[live])
+    if anchor != "touchdown" and env.gait_phase is None:
+        return
+    contacts = env.gait_targets(reference.raw()[live])[0]  # of the new current frames
     if anchor == "touchdown":
-        track_reference_contacts(env, live, far)
+        track_reference_contacts(env, live, far, contacts)
     if env.gait_phase is not None:
-        contact = env.gait_targets(reference.raw()[live])[0][:, 0]
+        contact = contacts[:, 0]
         if env.gait_phase.smooth:
             preview = left_preview(env)
             preview = None if preview is None else preview[live]
@@ -299,14 +303,19 @@ def advance_reference(
 
 
 def track_reference_contacts(
-    env: LocomotionEnv, ids: torch.Tensor, anchored: torch.Tensor | None = None
+    env: LocomotionEnv,
+    ids: torch.Tensor,
+    anchored: torch.Tensor | None = None,
+    contact: torch.Tensor | None = None,
 ) -> None:
     """Touchdown anchor: advance the reference's per-foot contact time of environments
-    ``ids`` to their new current frame, restarted where ``anchored (n,)`` (all, if None:
-    resets) since the reference's feet then start from the robot's."""
+    ``ids`` to their new current frame (whose contacts ``contact (n, 2)`` are computed
+    where not given), restarted where ``anchored (n,)`` (all, if None: resets) since the
+    reference's feet then start from the robot's."""
     reference = env.reference
     assert reference is not None
-    contact = env.gait_targets(reference.raw()[ids])[0]
+    if contact is None:
+        contact = env.gait_targets(reference.raw()[ids])[0]
     held = reference.contact_time[ids]
     held = held * 0.0 if anchored is None else held * ~anchored[:, None]
     reference.contact_time[ids] = (held + env.dt) * contact
