@@ -14,7 +14,12 @@ from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.config import Randomization, TaskConfig
 from gmpctl.locomotion.env import LocomotionEnv
 from gmpctl.locomotion.reference import reference_from_artifact
-from gmpctl.locomotion.rewards import average_velocity, heading_velocity, update_contacts
+from gmpctl.locomotion.rewards import (
+    average_velocity,
+    heading_velocity,
+    tracking_log,
+    update_contacts,
+)
 from gmpctl.locomotion.scene import Scene, build_scene
 
 PROFILE = load_robot_profile("unitree_g1")
@@ -623,6 +628,31 @@ def test_imitation_gate_scales_the_imitation_terms_by_the_tracking_error(
         torch.testing.assert_close(ungated[key], plain[key])
     with pytest.raises(ValueError, match="imitation_gate_gait = false needs imitation_gate"):
         TaskConfig(imitation_gate_gait=False)
+
+
+def test_tracking_log_reports_the_errors_and_the_gate_paid(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+    for gate in (None, 0.1):
+        ref = reference_from_artifact(store, command, 2)
+        env = make(scene, reference=ref, imitation_gate=gate)
+        qpos, qvel = standing(env)
+        qvel[:, env.bv] = 0.2  # forward at 0.2 m/s
+        qvel[:, env.bv + 5] = 0.1  # yaw rate 0.1 rad/s
+        place(env, qpos, qvel)
+        ref.anchor(torch.arange(2), env.features())
+        env.command[:] = torch.tensor([[0.7, 0.0, 0.0], [0.2, 0.0, 0.3]])
+        env.rewards()
+        log = tracking_log(env)
+        # speed errors 0.5 and 0; yaw-rate errors 0.1 and 0.2
+        assert float(log["/tracking/lin_vel_error"]) == pytest.approx(0.25, abs=1e-3)
+        assert float(log["/tracking/yaw_rate_error"]) == pytest.approx(0.15, abs=1e-3)
+        if gate is None:
+            assert "/tracking/imitation_gate" not in log
+        else:  # exp(-0.25 / 0.1) and 1
+            want = (math.exp(-2.5) + 1.0) / 2
+            assert float(log["/tracking/imitation_gate"]) == pytest.approx(want, abs=1e-3)
 
 
 def test_imitation_gate_is_ramped_in_over_its_steps(

@@ -64,8 +64,8 @@ from gmpctl.locomotion.reference import (
 from gmpctl.locomotion.reset import reset
 from gmpctl.locomotion.rewards import (
     average_velocity,
-    heading_velocity,
     reward_terms,
+    tracking_log,
     update_contacts,
 )
 from gmpctl.locomotion.scene import Scene, build_scene
@@ -356,8 +356,7 @@ class LocomotionEnv(VecEnv):
         log["/episode/fall_rate"] = fell.float().mean()
         if self.config.only_positive_rewards:
             log["/reward/clipped_fraction"] = log_clipped
-        err = (heading_velocity(self)[:, :2] - self.command[:, :2]).norm(dim=1)
-        log["/tracking/lin_vel_error"] = err.mean()
+        log |= tracking_log(self)
         done_ids = dones.nonzero().flatten()
         if done_ids.numel():
             log["/episode/length_s"] = self.episode_length_buf[done_ids].float().mean() * self.dt

@@ -76,6 +76,7 @@ def reward_terms(env: LocomotionEnv) -> dict[str, torch.Tensor]:
         share = gate_share(env)
         if share < 1.0:
             gate = 1.0 - share + share * gate
+        env._gate = gate
         gated = (
             IMITATION
             if env.config.imitation_gate_gait
@@ -92,6 +93,21 @@ def heading_velocity(env: LocomotionEnv) -> torch.Tensor:
     components."""
     v_h = into_heading(env.lin_vel_w, yaw(env.base_quat))
     return torch.cat((v_h[:, :2], env.ang_vel_w[:, 2:3]), dim=1)
+
+
+def tracking_log(env: LocomotionEnv) -> dict[str, torch.Tensor]:
+    """The step's tracking figures for the training log: the mean linear-velocity error
+    (m/s, heading-frame xy) and yaw-rate error (rad/s, absolute) against the command,
+    and, with ``imitation_gate``, the mean share of the imitation terms the gate paid."""
+    diff = heading_velocity(env) - env.command
+    log = {
+        "/tracking/lin_vel_error": diff[:, :2].norm(dim=1).mean(),
+        "/tracking/yaw_rate_error": diff[:, 2].abs().mean(),
+    }
+    gate = getattr(env, "_gate", None)
+    if gate is not None:
+        log["/tracking/imitation_gate"] = gate.mean()
+    return log
 
 
 def average_velocity(env: LocomotionEnv) -> None:
