@@ -10,6 +10,9 @@ schedule starts), and prints one JSON line per (policy, command): the mean forwa
 and RMS yaw rate of the robot and of the GMP reference's base, the mean joint distance
 between them (rad), the per-step mean of every weighted reward term (reward rate, before
 the positive clip), the mean total before and after the clip, and the fall count.
+``--noise``: the actions drawn as in training (the policy's mean plus its learned Gaussian
+noise, ``distribution.std_param`` of its ``model.pt``), to see what the training rollouts
+are paid.
 Comparing a policy that walks at a command with one that stands there says which terms
 make standing pay.
 """
@@ -21,7 +24,9 @@ import json
 
 import torch
 
-from gmpctl.core.store import ArtifactStore
+from gmpctl.core.checkpoint import load_checkpoint
+from gmpctl.core.errors import InputError
+from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.rewards import heading_velocity
 from gmpctl.locomotion.rollout import eval_env
 from gmpctl.locomotion.stage import load_policy
@@ -37,6 +42,8 @@ def breakdown(store: ArtifactStore, ref: str, vx: float, args: argparse.Namespac
         gate = None if args.imitation_gate == 0 else args.imitation_gate
         env.config = env.config.model_copy(update={"imitation_gate": gate})
     policy = load_policy(art, env)
+    std = action_std(art) if args.noise else None
+    gen = torch.Generator().manual_seed(0)
     first = 0.0 if args.from_stand else vx
     env.command[:] = torch.tensor([first, 0.0, 0.0])
     env.to_resample[:] = 10**9
@@ -50,7 +57,10 @@ def breakdown(store: ArtifactStore, ref: str, vx: float, args: argparse.Namespac
     with torch.no_grad():
         obs = env.get_observations()
         for t in range(steps):
-            obs, reward, done, extras = env.step(policy(obs["policy"]))
+            action = policy(obs["policy"])
+            if std is not None:
+                action = action + std * torch.randn(action.shape, generator=gen)
+            obs, reward, done, extras = env.step(action)
             env.to_resample[:] = 10**9
             falls += int((done & ~extras["time_outs"]).sum())
             if t < warm:
@@ -76,6 +86,7 @@ def breakdown(store: ArtifactStore, ref: str, vx: float, args: argparse.Namespac
         "vx_mean": round(speed / n, 3),
         "from_stand": args.from_stand,
         "imitation_gate": env.config.imitation_gate,
+        "noise": bool(args.noise),
         "ref_vx_mean": round(ref_speed / n, 3),
         "ref_joint_distance": round(joint_dist / n, 3),
         "yaw_rate_rms": round((yaw_sq / n) ** 0.5, 3),
@@ -87,6 +98,15 @@ def breakdown(store: ArtifactStore, ref: str, vx: float, args: argparse.Namespac
     }
 
 
+def action_std(art: Artifact) -> torch.Tensor:
+    """The policy's learned action noise (per action), read as tensors only."""
+    state = load_checkpoint(art.file("model.pt"), "cpu", f"{art.ref}: model.pt")
+    actor = state["actor_state_dict"]
+    if "distribution.std_param" not in actor:
+        raise InputError(f"{art.ref}: model.pt holds no learned action noise (std_param)")
+    return actor["distribution.std_param"].float()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("refs", nargs="+")
@@ -96,6 +116,9 @@ def main() -> None:
     parser.add_argument("--store", default="artifacts")
     parser.add_argument(
         "--from-stand", action="store_true", help="command 0 for the first 2 s (left out)"
+    )
+    parser.add_argument(
+        "--noise", action="store_true", help="actions drawn with the policy's training noise"
     )
     parser.add_argument(
         "--imitation-gate", type=float, help="score with this task.imitation_gate (0: none)"
