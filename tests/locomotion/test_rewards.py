@@ -743,3 +743,40 @@ def test_averaged_imitation_gate_reads_the_moving_average_of_the_velocity(
     assert expected_avg[1] < 0.9 and expected_now[1] > 0.99  # on the command now, not on average
     with pytest.raises(ValueError, match="imitation_gate_tau needs imitation_gate"):
         TaskConfig(imitation_gate_tau=0.4)
+
+
+def test_averaged_yaw_tracking_pays_the_mean_turn_not_the_swing(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+
+    def setup(averaged: bool) -> LocomotionEnv:
+        ref = reference_from_artifact(store, command, 2)
+        env = make(
+            scene,
+            reference=ref,
+            imitation_gate=0.1,
+            imitation_gate_tau=0.4,
+            yaw_tracking_averaged=averaged,
+        )
+        qpos, qvel = standing(env)
+        qvel[:, env.bv + 5] = [1.5, 0.3]  # at a swing's peak, and on the command
+        place(env, qpos, qvel)
+        env.command[:] = torch.tensor([[0.0, 0.0, 0.3], [0.0, 0.0, 0.3]])
+        env.gate_velocity[:] = torch.tensor([[0.0, 0.0, 0.3], [0.0, 0.0, -0.5]])
+        return env
+
+    averaged, instant = setup(True), setup(False)
+    task = averaged.profile.rewards.task
+    w, sigma = task.ang_vel_tracking.weight, float(task.ang_vel_tracking.sigma or 1.0)
+    got = averaged.rewards()["ang_vel_tracking"]
+    yaw_rate = averaged.ang_vel_w[:, 2]
+    torch.testing.assert_close(yaw_rate, torch.tensor([1.5, 0.3]), atol=1e-4, rtol=0)
+    torch.testing.assert_close(got, w * torch.exp(-torch.tensor([0.0, 0.64]) / sigma))
+    now = instant.rewards()["ang_vel_tracking"]
+    torch.testing.assert_close(now, w * torch.exp(-((yaw_rate - 0.3) ** 2) / sigma))
+    assert got[0] > 0.99 * w and now[0] < 0.01 * w  # swinging through a mean turn on command
+    assert got[1] < now[1]  # on command this instant, turning the wrong way on average
+    torch.testing.assert_close(averaged._yaw_error, (yaw_rate - 0.3) ** 2)  # the gate's
+    with pytest.raises(ValueError, match="yaw_tracking_averaged needs imitation_gate_tau"):
+        TaskConfig(imitation_gate=0.1, yaw_tracking_averaged=True)

@@ -111,6 +111,15 @@ class TaskConfig(_Model):
         "instantaneous gate pays a human-like walker 0.83 (sigma 0.1) or 0.70 (sigma 0.05) "
         "of the imitation terms and a gliding shuffle all of them. None: instantaneous.",
     )
+    yaw_tracking_averaged: bool = Field(
+        default=False,
+        description="The yaw-rate tracking term compares the yaw command with the moving "
+        "average of imitation_gate_tau, not with the instantaneous yaw rate. A walking "
+        "G1's base swings in yaw within each stride (1.9-4.2 rad/s RMS at 1.0 m/s, "
+        "scripts/jitter.py), so the instantaneous kernel, exp(-err^2 / 0.25), pays almost "
+        "nothing whichever way the robot turns on average and gives the turn command no "
+        "gradient. Needs imitation_gate_tau.",
+    )
     imitation_gate_ramp_steps: float = Field(
         default=0.0,
         ge=0,
@@ -303,6 +312,10 @@ class TaskConfig(_Model):
             )
         if self.imitation_gate_tau is not None and self.imitation_gate is None:
             raise ValueError("imitation_gate_tau needs imitation_gate (the gate it averages for)")
+        if self.yaw_tracking_averaged and self.imitation_gate_tau is None:
+            raise ValueError(
+                "yaw_tracking_averaged needs imitation_gate_tau (the average it reads)"
+            )
         if not self.imitation_gate_gait and self.imitation_gate is None:
             raise ValueError(
                 "imitation_gate_gait = false needs imitation_gate (the gate it exempts from)"
@@ -326,6 +339,7 @@ LATER_SETTINGS: dict[str, dict[str, Any]] = {
         "imitation_gate_tau": None,
         "imitation_gate_ramp_steps": 0.0,
         "imitation_gate_gait": True,
+        "yaw_tracking_averaged": False,
         "stand_reference": False,
         "reanchor_min_air": 0.2,
         "reanchor_phase_tol": 0.1,

@@ -120,15 +120,18 @@ def average_velocity(env: LocomotionEnv) -> None:
 
 
 def _task_terms(env: LocomotionEnv, heading: torch.Tensor) -> dict[str, torch.Tensor]:
-    """Velocity tracking; also leaves the linear kernel on ``env._lin_kernel`` (the
-    command curriculum reads it) and the squared errors on ``env._lin_error`` and
-    ``env._yaw_error`` (the imitation gate reads them)."""
+    """Velocity tracking (the yaw rate's averaged with ``yaw_tracking_averaged``); also
+    leaves the linear kernel on ``env._lin_kernel`` (the command curriculum reads it) and
+    the instantaneous squared errors on ``env._lin_error`` and ``env._yaw_error`` (the
+    imitation gate reads them)."""
     task = env.profile.rewards.task
     v_h = into_heading(env.lin_vel_w, heading)
     err_lin = ((v_h[:, :2] - env.command[:, :2]) ** 2).sum(dim=1)
     err_yaw = (env.ang_vel_w[:, 2] - env.command[:, 2]) ** 2
     env._lin_kernel = torch.exp(-err_lin / float(task.lin_vel_tracking.sigma or 1.0))
     env._lin_error, env._yaw_error = err_lin, err_yaw
+    if env.config.yaw_tracking_averaged:  # the stride's mean turn, not its swing
+        err_yaw = (env.gate_velocity[:, 2] - env.command[:, 2]) ** 2
     return {
         "lin_vel_tracking": task.lin_vel_tracking.weight * env._lin_kernel,
         "ang_vel_tracking": task.ang_vel_tracking.weight
