@@ -7,8 +7,10 @@ Usage: ``python scripts/observation_jitter.py policy:A [policy:B ...] [--vx 1.0]
 [--seconds 10] [--envs 4] [--store artifacts]``.
 
 Each policy runs in its training task without randomisation (``eval_env``), from the
-default pose, its reference (if any) anchored there; the first 2 s are left out; the
-figures are means over the block's columns and the environments. Smooth inputs with
+default pose, its reference (if any) anchored there; the first 2 s are left out, and so is
+every environment that fell (a reset's jump would read as chatter, and the command block of
+a reset environment as varying); the figures are means over the block's columns and the
+environments kept (``envs_kept``). Smooth inputs with
 chattering actions say the chatter is the closed loop's, not the gait source's. Prints one
 JSON line per policy.
 """
@@ -47,7 +49,7 @@ def probe(store: ArtifactStore, ref: str, args: argparse.Namespace) -> dict[str,
         env.ref_next = env.reference.advance(env.command)
     steps, warm = int(args.seconds / env.dt), int(WARMUP_S / env.dt)
     rec: dict[str, list[np.ndarray]] = {k: [] for k in ("obs", "action", "target", "robot")}
-    falls = 0
+    fell = torch.zeros(args.envs, dtype=torch.bool)
     with torch.no_grad():
         obs = env.get_observations()
         for t in range(steps):
@@ -55,7 +57,7 @@ def probe(store: ArtifactStore, ref: str, args: argparse.Namespace) -> dict[str,
             obs, _, done, extras = env.step(action)
             env.command[:] = command
             env.to_resample[:] = 10**9
-            falls += int((done & ~extras["time_outs"]).sum())
+            fell |= done & ~extras["time_outs"]
             if t < warm:
                 continue
             rec["obs"].append(obs["policy"].numpy().copy())
@@ -66,7 +68,16 @@ def probe(store: ArtifactStore, ref: str, args: argparse.Namespace) -> dict[str,
                 rec["target"].append(torch.cat((contact.float(), height), dim=1).numpy())
             rec["robot"].append(env.foot_heights().numpy().copy())
     fps = 1.0 / env.dt
-    out: dict[str, object] = {"policy": art.ref, "vx_command": args.vx, "falls": falls}
+    keep = (~fell).numpy()
+    out: dict[str, object] = {
+        "policy": art.ref,
+        "vx_command": args.vx,
+        "envs_fell": int(fell.sum()),
+        "envs_kept": int(keep.sum()),
+    }
+    if not keep.any():
+        return out
+    rec = {k: [a[keep] for a in v] for k, v in rec.items()}
     out["actions"] = share(np.array(rec["action"]), fps)
     out["robot_sole_heights"] = share(np.array(rec["robot"]), fps)
     if rec["target"]:
