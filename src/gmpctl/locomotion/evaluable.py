@@ -23,12 +23,11 @@ EVAL_ROLLOUTS = 4
 
 def policy_motion(store: ArtifactStore, art: Artifact, options: EvalOptions) -> EvaluableMotion:
     """The evaluable hook of kind ``policy``."""
-    from gmpctl.core.robot_profile import load_robot_profile
+    from gmpctl.locomotion.policy_profile import profile_of
     from gmpctl.locomotion.rollout import roll_out
-    from gmpctl.locomotion.stage import settings_of
     from gmpctl.metrics.suite import paper_commands
 
-    control_hz = load_robot_profile(settings_of(art).profile).physics.motion_fps
+    control_hz = profile_of(art).physics.motion_fps
     per_speed = paper_commands(control_hz, PAPER_SPEEDS, PAPER_EPISODE_SECONDS)
     commands = np.stack([c for c in per_speed.values() for _ in range(EVAL_ROLLOUTS)])
     recordings = roll_out(store, art, commands, seed=options.seed)

@@ -59,11 +59,11 @@ def eval_env(
     ``randomized``) without randomisation, pushes or noise, with its GMP reference (from
     the command artifact in its lineage) for ``num_envs`` environments; episodes start
     from the default pose."""
-    from gmpctl.core.robot_profile import load_robot_profile
     from gmpctl.locomotion.env import LocomotionEnv
+    from gmpctl.locomotion.policy_profile import profile_of
     from gmpctl.locomotion.reference import reference_from_artifact
 
-    config, task = _eval_task(art, randomized)
+    _, task = _eval_task(art, randomized)
     reference = None
     if task.guidance == "gmp":
         parents = [i for i in art.manifest.inputs if i.kind == "command"]
@@ -71,7 +71,7 @@ def eval_env(
         if command_art is None:
             raise InputError(f"{art.ref}: its command artifact is not in store {store.root}")
         reference = reference_from_artifact(store, command_art, num_envs)
-    profile = load_robot_profile(config.profile)
+    profile = profile_of(art)
     return LocomotionEnv(
         profile, task, num_envs=num_envs, seed=seed, reference=reference, nthread=1
     )

@@ -69,6 +69,7 @@ def run_train(
     the new artifact, and ``init_env_steps`` records the steps it had been trained for."""
     from gmpctl.core.robot_profile import load_robot_profile
     from gmpctl.locomotion.export import export_policy
+    from gmpctl.locomotion.policy_profile import write_profile
 
     command, init, plan, run_name = _plan(store, ref, config, opts.seed, opts.name, init_from)
     rank = int(os.getenv("RANK", "0"))
@@ -108,6 +109,7 @@ def run_train(
         infos = {"iterations": done, "history": history, "env": env.curriculum_state()}
         runner.save(str(draft.file("model.pt")), infos=infos)  # a checkpoint: resumable
         export_policy(runner, env, draft.file, command.manifest.id if env.reference else None)
+        write_profile(profile, draft.file)
         copy_tensorboard(run_dir, draft.file)
         draft.metrics.update(_metrics(config, history, resumed, run.seconds, run_name, init))
     return finish(draft)
@@ -284,12 +286,12 @@ def _dump(config: TrainStageConfig, exclude: dict[str, Any]) -> dict[str, Any]:
     """The recorded form of ``config`` without ``exclude`` and later settings at default,
     with the hash of the robot profile's contents (its rewards, gains, commands: a run
     with other rewards is another run, not a reuse or a resume of this one)."""
-    from gmpctl.core.hashing import canonical_json, sha256_text, without_later_defaults
+    from gmpctl.core.hashing import without_later_defaults
     from gmpctl.core.robot_profile import load_robot_profile
+    from gmpctl.locomotion.policy_profile import profile_sha256
 
     out = without_later_defaults(config.model_dump(mode="json", exclude=exclude), LATER_SETTINGS)
-    profile = load_robot_profile(config.profile)
-    out["profile_sha256"] = sha256_text(canonical_json(profile.task_dict()))
+    out["profile_sha256"] = profile_sha256(load_robot_profile(config.profile))
     return out
 
 

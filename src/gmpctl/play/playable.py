@@ -117,10 +117,10 @@ def _command(store: ArtifactStore, art: Artifact, request: PlayRequest) -> Playe
 
 
 def _policy(store: ArtifactStore, art: Artifact, request: PlayRequest) -> Played:
-    from gmpctl.core.robot_profile import load_robot_profile
-    from gmpctl.locomotion import record_rollout, reference_markers, settings_of
+    from gmpctl.locomotion import record_rollout, reference_markers
+    from gmpctl.locomotion.policy_profile import profile_of
 
-    rate = load_robot_profile(settings_of(art).profile).physics.motion_fps
+    rate = profile_of(art).physics.motion_fps
     rollout, rec = record_rollout(store, art, command_frames(request, rate), seed=request.seed)
     return Played(
         "rollout",
