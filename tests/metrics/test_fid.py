@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg
 
 from gmpctl.core.errors import InputError
-from gmpctl.metrics.fid import Method, frechet_distance
+from gmpctl.metrics.fid import Method, frechet_breakdown, frechet_distance
 
 
 def exact_sample(mu: np.ndarray, variances: np.ndarray, n: int, seed: int) -> np.ndarray:
@@ -115,3 +115,22 @@ def test_non_finite_and_bad_method_raise_input_error() -> None:
         frechet_distance(np.full((5, 2), np.nan), x)
     with pytest.raises(InputError):
         frechet_distance(x, x, "svd")  # type: ignore[arg-type]
+
+
+def test_the_breakdown_names_the_feature_that_differs() -> None:
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(20000, 3))
+    y = rng.normal(size=(20000, 3))
+    x[:, 1] = 3.0 * x[:, 1] + 0.5  # feature "b": shifted by 0.5 and 3x as wide
+    out = frechet_breakdown(x, y, ["a", "b", "c"])
+    assert out["distance"] == pytest.approx(frechet_distance(x, y))
+    top = out["features"][0]
+    assert top["feature"] == "b"
+    # independent features: b's share is its 1-D distance, 0.5^2 + (3 - 1)^2
+    assert top["drop"] == pytest.approx(0.25 + 4.0, rel=0.05)
+    assert top["mean_term"] == pytest.approx(0.25, abs=0.05)
+    assert top["std"] == pytest.approx([3.0, 1.0], rel=0.05)
+    assert out["mean_term"] + out["covariance_term"] == pytest.approx(out["distance"])
+    assert all(abs(r["drop"]) < 0.05 for r in out["features"][1:])
+    with pytest.raises(InputError, match="expected equal"):
+        frechet_breakdown(x, y, ["a", "b"])

@@ -39,7 +39,8 @@ A negative result (only from rounding) is clamped to 0 when it is below
 from __future__ import annotations
 
 import warnings
-from typing import Literal
+from collections.abc import Sequence
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -167,3 +168,40 @@ def frechet_distance(x: npt.ArrayLike, y: npt.ArrayLike, method: Method = "eigh"
     diff = float(np.sum((mu1 - mu2) ** 2))
     traces = float(np.trace(s1) + np.trace(s2))
     return _clamp(diff + traces - 2.0 * tr_root, diff + traces)
+
+
+def frechet_breakdown(x: npt.ArrayLike, y: npt.ArrayLike, names: Sequence[str]) -> dict[str, Any]:
+    """The Fréchet distance of ``x`` against ``y`` taken apart by feature (``names``, one
+    per column): its mean term ``||mu1 - mu2||^2``, its covariance term (the rest), and per
+    feature, sorted by ``drop`` (what leaving that feature out of both sets takes off the
+    distance): the means and standard deviations of both sets and the feature's own mean
+    term. The features at the top are where ``x`` is least like ``y``."""
+    a, b = _check_features(x, "x"), _check_features(y, "y")
+    if a.shape[1] != b.shape[1] or len(names) != a.shape[1]:
+        raise InputError(
+            f"frechet_breakdown: x has D={a.shape[1]}, y D={b.shape[1]}, {len(names)} names; "
+            "expected equal"
+        )
+    total = frechet_distance(a, b)
+    mu1, mu2 = a.mean(axis=0), b.mean(axis=0)
+    rows: list[dict[str, Any]] = []
+    for j, name in enumerate(names):
+        keep = [i for i in range(len(names)) if i != j]
+        rest = frechet_distance(a[:, keep], b[:, keep]) if keep else 0.0
+        rows.append(
+            {
+                "feature": name,
+                "drop": total - rest,
+                "mean": [float(mu1[j]), float(mu2[j])],
+                "std": [float(a[:, j].std(ddof=1)), float(b[:, j].std(ddof=1))],
+                "mean_term": float((mu1[j] - mu2[j]) ** 2),
+            }
+        )
+    rows.sort(key=lambda r: -r["drop"])
+    mean_term = float(np.sum((mu1 - mu2) ** 2))
+    return {
+        "distance": total,
+        "mean_term": mean_term,
+        "covariance_term": total - mean_term,
+        "features": rows,
+    }
