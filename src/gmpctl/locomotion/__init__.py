@@ -4,7 +4,7 @@ rollouts.
 Public face (what other packages may import from it; loaded on first use,
 :mod:`gmpctl.core.face`): ``Randomization``, ``TaskConfig``, ``read_extras``,
 ``record_rollout``, ``reference_markers``, ``roll_out``, ``eval_env``, ``load_policy``,
-``TrainStageConfig``, ``run_train``, ``PPOSettings``, ``settings_of``.
+``TrainStageConfig``, ``run_train``, ``PPOSettings``, ``settings_of``, ``profile_of``.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ _FACE = {
     "run_train": "stage",
     "PPOSettings": "train",
     "settings_of": "stage",
+    "profile_of": "policy_profile",
 }
 __all__ = [
     "PPOSettings",
@@ -34,6 +35,7 @@ __all__ = [
     "TrainStageConfig",
     "eval_env",
     "load_policy",
+    "profile_of",
     "read_extras",
     "record_rollout",
     "reference_markers",
@@ -45,6 +47,7 @@ __getattr__ = face(__name__, _FACE)
 
 if TYPE_CHECKING:
     from gmpctl.locomotion.config import Randomization, TaskConfig
+    from gmpctl.locomotion.policy_profile import profile_of
     from gmpctl.locomotion.rollout import (
         eval_env,
         read_extras,

@@ -81,8 +81,11 @@ def metadata(env: LocomotionEnv, reference_id: str | None) -> dict[str, Any]:
 def export_policy(
     runner: Any, env: LocomotionEnv, file: Callable[[str], Path], reference_id: str | None
 ) -> None:
-    """Write ``policy.pt``, ``policy.pt2``, ``policy.onnx`` and ``policy.json`` through
+    """Write ``policy.pt``, ``policy.pt2``, ``policy.onnx``, ``policy.json`` and the robot
+    profile (``robot_profile.json``, :mod:`gmpctl.locomotion.policy_profile`) through
     ``file``."""
+    from gmpctl.locomotion.policy_profile import write_profile
+
     policy = actor_of(runner)
     plain = policy.as_jit().to("cpu").eval()
     torch.jit.script(plain).save(str(file("policy.pt")))
@@ -107,3 +110,4 @@ def export_policy(
     file("policy.json").write_text(
         json.dumps(metadata(env, reference_id), indent=2) + "\n", encoding="utf-8"
     )
+    write_profile(env.profile, file)

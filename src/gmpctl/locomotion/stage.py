@@ -69,7 +69,6 @@ def run_train(
     the new artifact, and ``init_env_steps`` records the steps it had been trained for."""
     from gmpctl.core.robot_profile import load_robot_profile
     from gmpctl.locomotion.export import export_policy
-    from gmpctl.locomotion.policy_profile import write_profile
 
     command, init, plan, run_name = _plan(store, ref, config, opts.seed, opts.name, init_from)
     rank = int(os.getenv("RANK", "0"))
@@ -109,7 +108,6 @@ def run_train(
         infos = {"iterations": done, "history": history, "env": env.curriculum_state()}
         runner.save(str(draft.file("model.pt")), infos=infos)  # a checkpoint: resumable
         export_policy(runner, env, draft.file, command.manifest.id if env.reference else None)
-        write_profile(profile, draft.file)
         copy_tensorboard(run_dir, draft.file)
         draft.metrics.update(_metrics(config, history, resumed, run.seconds, run_name, init))
     return finish(draft)

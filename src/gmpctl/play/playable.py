@@ -117,8 +117,7 @@ def _command(store: ArtifactStore, art: Artifact, request: PlayRequest) -> Playe
 
 
 def _policy(store: ArtifactStore, art: Artifact, request: PlayRequest) -> Played:
-    from gmpctl.locomotion import record_rollout, reference_markers
-    from gmpctl.locomotion.policy_profile import profile_of
+    from gmpctl.locomotion import profile_of, record_rollout, reference_markers
 
     rate = profile_of(art).physics.motion_fps
     rollout, rec = record_rollout(store, art, command_frames(request, rate), seed=request.seed)
