@@ -134,3 +134,43 @@ def test_the_shipped_prior_is_the_one_the_kept_runs_commands_name(tmp_path: Path
     (rec,) = roll_out(store, policy, commands)
     assert not rec.fell
     assert forward_progress(rec.motion, 2 * fps) / 2.0 > 0.25  # m/s (0.51 in walk_check)
+
+
+#: The stepping GMP chain, in import order: the prior, the command (with the from-scratch
+#: run), then each policy after the one it was warm-started from.
+STEPPING_CHAIN = (
+    "prior-fb075",
+    "g1-walk-scratch-vx06s",
+    "g1-clock-gait",
+    "g1-walk-warp-from-clock",
+    "g1-walk-warp-fast-lowstd-g5",
+    "g1-walk-warp-yawavg",
+    "g1-walk-warp-yawtight-lin",
+)
+
+
+def test_the_stepping_policy_plays_as_trained_without_its_profile_variant(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # pretrained/g1-walk-warp-yawtight-lin.tar.xz (38.66 M steps, docs/walking.md "A tighter
+    # yaw kernel, ..."): trained under a profile variant, it carries that profile, so it
+    # rolls out as trained under the shipped profiles folder, without a warning
+    from gmpctl.locomotion.policy_profile import PROFILE_FILE, profile_of, profile_sha256
+
+    store = ArtifactStore(tmp_path / "store")
+    for name in STEPPING_CHAIN:
+        import_bundle(store, BUNDLE.with_name(f"{name}.tar.xz"))
+    policy = store.resolve("policy:g1-walk-warp-yawtight-lin")
+    assert PROFILE_FILE in {f.path for f in policy.manifest.files}
+    profile = profile_of(policy)
+    assert profile.feet.left.toe == "left_toe"  # the variant's, not the shipped profile's
+    assert profile.rewards.task.ang_vel_tracking.sigma == 0.1
+    assert profile_sha256(profile) == policy.manifest.config["profile_sha256"]
+    assert policy.manifest.metrics["total_env_steps"] <= 40e6  # the issue's budget
+    fps = 50
+    commands = np.zeros((1, 5 * fps, 3))
+    commands[0, fps:, 0] = 0.5  # stand 1 s, then 0.5 m/s
+    (rec,) = roll_out(store, policy, commands)
+    assert not rec.fell
+    assert forward_progress(rec.motion, 2 * fps) / 3.0 > 0.35  # m/s (0.59 in walk_check)
+    assert "warning" not in capsys.readouterr().err
