@@ -17,7 +17,7 @@ import pytest
 from gmpctl.core.bundle import import_bundle
 from gmpctl.core.heading import yaw_from_quat
 from gmpctl.core.motion import Motion
-from gmpctl.core.store import ArtifactStore
+from gmpctl.core.store import Artifact, ArtifactStore
 from gmpctl.locomotion.rollout import roll_out
 
 BUNDLE = Path(__file__).resolve().parents[2] / "pretrained" / "g1-gmp-walk.tar.xz"
@@ -28,6 +28,17 @@ def forward_progress(motion: Motion, frame: int) -> float:
     yaw = float(yaw_from_quat(motion.base_quat[frame]))
     travel = motion.base_pos[-1, :2] - motion.base_pos[frame, :2]
     return float(np.dot(travel, [np.cos(yaw), np.sin(yaw)]))
+
+
+def speed_at_half_a_metre(store: ArtifactStore, policy: Artifact, seconds: int) -> float:
+    """The forward speed (m/s) from 2 s to the end of a ``seconds`` rollout that stands
+    1 s, then walks under 0.5 m/s; asserts that it does not fall."""
+    fps = 50
+    commands = np.zeros((1, seconds * fps, 3))
+    commands[0, fps:, 0] = 0.5
+    (rec,) = roll_out(store, policy, commands)
+    assert not rec.fell
+    return forward_progress(rec.motion, 2 * fps) / (seconds - 2)
 
 
 def test_the_pretrained_policy_imports_and_rolls_out(tmp_path: Path) -> None:
@@ -128,12 +139,7 @@ def test_the_shipped_prior_is_the_one_the_kept_runs_commands_name(tmp_path: Path
     policy = store.resolve("policy:g1-walk-scratch-vx06s")
     command = store.by_id(policy.manifest.inputs[0].id)
     assert command is not None and command.manifest.inputs[0].id == prior.manifest.id
-    fps = 50
-    commands = np.zeros((1, 4 * fps, 3))
-    commands[0, fps:, 0] = 0.5  # stand 1 s, then 0.5 m/s
-    (rec,) = roll_out(store, policy, commands)
-    assert not rec.fell
-    assert forward_progress(rec.motion, 2 * fps) / 2.0 > 0.25  # m/s (0.51 in walk_check)
+    assert speed_at_half_a_metre(store, policy, seconds=4) > 0.25  # m/s (0.51 in walk_check)
 
 
 #: The stepping GMP chain, in import order: the prior, the command (with the from-scratch
@@ -167,10 +173,5 @@ def test_the_stepping_policy_plays_as_trained_without_its_profile_variant(
     assert profile.rewards.task.ang_vel_tracking.sigma == 0.1
     assert profile_sha256(profile) == policy.manifest.config["profile_sha256"]
     assert policy.manifest.metrics["total_env_steps"] <= 40e6  # the issue's budget
-    fps = 50
-    commands = np.zeros((1, 5 * fps, 3))
-    commands[0, fps:, 0] = 0.5  # stand 1 s, then 0.5 m/s
-    (rec,) = roll_out(store, policy, commands)
-    assert not rec.fell
-    assert forward_progress(rec.motion, 2 * fps) / 3.0 > 0.35  # m/s (0.59 in walk_check)
+    assert speed_at_half_a_metre(store, policy, seconds=5) > 0.35  # m/s (0.59 in walk_check)
     assert "warning" not in capsys.readouterr().err
