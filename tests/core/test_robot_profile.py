@@ -385,3 +385,35 @@ def test_a_feet_toe_is_a_later_setting_and_must_name_a_keypoint() -> None:
     data["feet"]["right"]["toe"] = "right_heel"
     with pytest.raises(ValueError, match=r"feet\.right\.toe: 'right_heel' is not a keypoint"):
         RobotProfile.model_validate(data)
+
+
+GUIDANCE_KEYPOS = "keypoint_pos = { weight = 3.0, sigma = 1.4285714 }\n"
+
+
+def test_guidance_joint_scale_gives_a_factor_per_joint(tmp_path: Path) -> None:
+    assert _g1_text().count(GUIDANCE_KEYPOS) == 1
+    scale = 'joint_scale = { ".*_elbow_joint" = 3.0, "waist_yaw_joint" = 2.0 }\n'
+    prof = load_robot_profile(
+        str(_write(tmp_path, _g1_text().replace(GUIDANCE_KEYPOS, GUIDANCE_KEYPOS + scale)))
+    )
+    factors = dict(zip(prof.joints.active, prof.guidance_joint_scale(), strict=True))
+    assert factors["left_elbow_joint"] == factors["right_elbow_joint"] == 3.0
+    assert factors["waist_yaw_joint"] == 2.0
+    assert sum(f == 1.0 for f in factors.values()) == len(factors) - 3
+    assert _profile("unitree_g1").guidance_joint_scale() == [1.0] * len(factors)
+
+
+@pytest.mark.parametrize(
+    ("table", "expected"),
+    [
+        ('{ "no_such_joint" = 2.0 }', "'no_such_joint' matches no joint"),
+        ('{ ".*_elbow_joint" = 2.0, "left_.*" = 2.0 }', "'left_elbow_joint' matches two patterns"),
+        ('{ ".*_elbow_joint" = 0.0 }', "expected > 0"),
+    ],
+)
+def test_a_wrong_guidance_joint_scale_is_named(tmp_path: Path, table: str, expected: str) -> None:
+    text = _g1_text().replace(GUIDANCE_KEYPOS, GUIDANCE_KEYPOS + f"joint_scale = {table}\n")
+    with pytest.raises(InputError) as err:
+        load_robot_profile(str(_write(tmp_path, text)))
+    message = str(err.value)
+    assert expected in message and "rewards.guidance" in message and "\n" not in message

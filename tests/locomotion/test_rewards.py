@@ -365,6 +365,30 @@ def test_guidance_terms_follow_the_reference(
     assert t["keypoint_pos"][0] == pytest.approx(w.keypoint_pos.weight, rel=1e-3)
 
 
+def test_guidance_joint_scale_weighs_each_joints_error(
+    scene: Scene, command_store: tuple[ArtifactStore, Artifact]
+) -> None:
+    store, command = command_store
+    first = PROFILE.joints.active[0]
+    guid = PROFILE.rewards.guidance.model_copy(update={"joint_scale": {first: 2.0}})
+    profile = PROFILE.model_copy(
+        update={"rewards": PROFILE.rewards.model_copy(update={"guidance": guid})}
+    )
+    ref = reference_from_artifact(store, command, 2)
+    env = make(scene, profile, reference=ref)
+    assert list(env.idx.joint_names) == list(PROFILE.joints.active)
+    place(env, *standing(env))
+    shifted = env.features().clone()
+    q = ref.layout.slices["q"]
+    shifted[0, q.start] += 0.5  # env 0: the scaled joint 0.5 rad away, err 2 * 0.5
+    shifted[1, q.start + 1] += 0.5  # env 1: an unscaled joint 0.5 rad away
+    ref.anchor(torch.arange(2), shifted)
+    t = env.rewards()
+    w = guid.joint_pos.weight
+    assert t["joint_pos"][0] == pytest.approx(w * math.exp(-0.7 * 1.0), rel=1e-3)
+    assert t["joint_pos"][1] == pytest.approx(w * math.exp(-0.7 * 0.5), rel=1e-3)
+
+
 def test_reference_is_re_anchored_to_the_robot_at_a_reset(
     scene: Scene, command_store: tuple[ArtifactStore, Artifact]
 ) -> None:

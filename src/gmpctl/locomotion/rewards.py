@@ -234,8 +234,11 @@ def _guidance_terms(
     s = env.reference.layout.slices if env.reference is not None else {}
     terms: dict[str, torch.Tensor] = {}
     if env.config.r_dof:
+        err = env.dof_pos - ref[:, s["q"]]
+        if guid.joint_scale:  # per-joint factors (profile rewards.guidance.joint_scale)
+            err = err * err.new_tensor(env.profile.guidance_joint_scale())
         terms["joint_pos"] = guid.joint_pos.weight * torch.exp(
-            -(env.dof_pos - ref[:, s["q"]]).norm(dim=1) / float(guid.joint_pos.sigma or 1.0)
+            -err.norm(dim=1) / float(guid.joint_pos.sigma or 1.0)
         )
     if env.config.r_keypos:
         p = into_heading(env.keypoints - env.base_pos[:, None], heading).flatten(1)

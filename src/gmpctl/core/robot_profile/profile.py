@@ -3,6 +3,7 @@ and its content views for hashing."""
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 from typing import Any, Literal
@@ -71,6 +72,7 @@ class RobotProfile(_Strict):
                 f"(missing {missing}, not active {extra})"
             )
         self._check_gains()
+        self.guidance_joint_scale()  # every pattern matches a joint, no joint two
         kp_names = set(self.keypoints)
         for side in ("left", "right"):
             foot: Foot = getattr(self.feet, side)
@@ -90,6 +92,21 @@ class RobotProfile(_Strict):
             if seg.human[0] == seg.human[1] or seg.robot[0] == seg.robot[1]:
                 raise ValueError(f"retarget.segments.{i}: a segment needs two distinct ends")
         return self
+
+    def guidance_joint_scale(self) -> list[float]:
+        """The joint-angle guidance's factor per active joint, in joint order
+        (``rewards.guidance.joint_scale``; 1 where no pattern matches)."""
+        table = self.rewards.guidance.joint_scale
+        for pattern in table:
+            if not any(re.fullmatch(pattern, j) for j in self.joints.active):
+                raise ValueError(f"rewards.guidance.joint_scale: '{pattern}' matches no joint")
+        out = []
+        for joint in self.joints.active:
+            hits = [f for p, f in table.items() if re.fullmatch(p, joint)]
+            if len(hits) > 1:
+                raise ValueError(f"rewards.guidance.joint_scale: '{joint}' matches two patterns")
+            out.append(hits[0] if hits else 1.0)
+        return out
 
     def _check_gains(self) -> None:
         groups = self.control.groups
@@ -192,6 +209,7 @@ LATER_SETTINGS: dict[str, dict[str, Any]] = {
         "feet_force_limit": 1.5,
         "feet_bounce_air": 0.04,
     },
+    "rewards.guidance": {"joint_scale": {}},
     "rewards.regularization": {
         "feet_force": {"weight": 0.0, "sigma": None},
         "flight": {"weight": 0.0, "sigma": None},

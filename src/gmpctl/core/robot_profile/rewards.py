@@ -9,6 +9,7 @@ from typing import Annotated, Any
 from pydantic import (
     AfterValidator,
     Field,
+    field_validator,
 )
 
 from gmpctl.core.robot_profile.sections import _Strict
@@ -135,6 +136,19 @@ class GuidanceRewards(_Strict):
     keypoint_pos: TrackingTerm = Field(
         description="Keypoint positions (relative to the base, heading frame) vs reference."
     )
+    joint_scale: dict[str, float] = Field(
+        default_factory=dict,
+        description="Factor on each joint's angle error in joint_pos, err = ||s * (q - q_ref)||: "
+        "a full-match regex of active joint names -> factor > 0 (a joint matching none: 1).",
+    )
+
+    @field_validator("joint_scale")
+    @classmethod
+    def _positive(cls, value: dict[str, float]) -> dict[str, float]:
+        for pattern, factor in value.items():
+            if not factor > 0:
+                raise ValueError(f"'{pattern}': factor {factor}, expected > 0")
+        return value
 
 
 class Rewards(_Strict):
