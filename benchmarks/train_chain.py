@@ -79,16 +79,10 @@ def variant(stage: dict[str, Any], out: Path, robot: str = "unitree_g1") -> str:
     if made.returncode != 0:
         why = (made.stderr.strip().splitlines() or ["failed"])[-1]
         fail(f"stage {stage['name']}: profile: {why}")
-    probe = (
-        "from gmpctl.core.robot_profile import load_robot_profile as l;"
-        "from gmpctl.locomotion.policy_profile import profile_sha256 as h;"
-        f"print(h(l({robot!r}))[:12])"
-    )
-    env = {**os.environ, "GMPCTL_PROFILES": str(out)}
-    done = subprocess.run(
-        [sys.executable, "-c", probe], env=env, check=True, capture_output=True, text=True
-    )
-    digest = done.stdout.strip()
+    from gmpctl.core.robot_profile import load_robot_profile
+    from gmpctl.locomotion.policy_profile import profile_sha256
+
+    digest = profile_sha256(load_robot_profile(str(out / "robots" / f"{robot}.toml")))[:12]
     if digest != stage["profile_sha256"]:
         fail(
             f"stage {stage['name']}: its profile variant hashes to {digest}, the recipe "

@@ -142,6 +142,7 @@ class LocomotionEnv(VecEnv):
         f = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)  # noqa: E731
         self.q_default = f(idx.default_joints)
         self.kp0 = f([profile.gains(n).kp for n in idx.joint_names])
+        self.guidance_scale = f(profile.guidance_joint_scale())  # joint order, once
         self.key_bodies = idx.keypoint_body_ids
         self.key_local = f(idx.keypoint_local_pos)
         self.base_body = idx.base_body_id

@@ -236,7 +236,7 @@ def _guidance_terms(
     if env.config.r_dof:
         err = env.dof_pos - ref[:, s["q"]]
         if guid.joint_scale:  # per-joint factors (profile rewards.guidance.joint_scale)
-            err = err * err.new_tensor(env.profile.guidance_joint_scale())
+            err = err * env.guidance_scale
         terms["joint_pos"] = guid.joint_pos.weight * torch.exp(
             -err.norm(dim=1) / float(guid.joint_pos.sigma or 1.0)
         )
